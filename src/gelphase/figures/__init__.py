@@ -1,0 +1,1 @@
+"""Figures: one small function per figure, each returning a matplotlib figure."""
