@@ -1,0 +1,617 @@
+"""Observables of a phase-separating gel: droplets, structure factor and coarsening arrest.
+
+A simulation stores the network volume fraction ``phi(time, x)`` on a uniform periodic grid
+``x_i = i dx``, ``i = 0 .. N-1``, of length ``L = N dx``. This module turns such profiles into the
+quantities the paper reports (Paulin, Qiang & Zwicker 2025, sections 4-5):
+
+Droplets
+    A *droplet* is a maximal run of neighbouring grid points, on the periodic grid, at which
+    ``phi < threshold``; the threshold lies between the two coexisting phases and defaults to the
+    mean network fraction ``phi_mean``. A run that crosses ``x = 0 = L`` is one droplet. A profile
+    that lies below the threshold *everywhere* has no interface and therefore **no droplet**
+    (count 0), exactly like a profile that lies above it everywhere. A point with
+    ``phi == threshold`` counts as outside.
+
+Droplet size
+    The length of a droplet in the lab (Eulerian) frame. Each of its two interfaces is located
+    by linear interpolation of ``phi`` between the last point outside and the first point inside,
+    so a droplet made of points ``i .. j`` has size ``(j - i) dx + a + b`` with ``a, b`` in
+    ``(0, dx]`` the sub-grid distances to the threshold crossings. Sizes then vary continuously
+    with the data instead of jumping in steps of ``dx``; for a smooth interface the error is of
+    order ``dx^3 / w^2`` (interface width ``w``). The number of grid points is reported too.
+
+Pattern length
+    ``L_patt = L / droplet_count``: the mean spacing of droplets; NaN when there is no droplet.
+
+Structure factor
+    ``S(q_n) = |sum_j (phi_j - <phi>) exp(-i q_n x_j)|^2 / N`` at ``q_n = 2 pi n / L``,
+    ``n = 0 .. N // 2``. With this normalisation uncorrelated noise of variance ``v`` has
+    ``<S> = v`` at every ``q``, and a sinusoid of amplitude ``A`` with an integer number of periods
+    gives a single peak of height ``N A^2 / 4``. ``S(0) = 0`` by construction and is never taken
+    as the peak.
+
+Arrest of coarsening
+    The earliest output time from which the droplet count keeps its final value to the end of
+    the run; a run whose count still changed over its last output interval is not arrested.
+
+Every function accepts plain numpy arrays, a single profile of shape ``(N,)`` or a history of
+shape ``(T, N)`` (the last axis is space), and is vectorised over the leading axes;
+:func:`analyse` applies them to a simulation's :class:`xarray.Dataset`.
+"""
+
+from __future__ import annotations
+
+from typing import Literal, NamedTuple
+
+import numpy as np
+import xarray as xr
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "Droplet",
+    "find_droplets",
+    "droplet_count",
+    "droplet_sizes",
+    "total_droplet_size",
+    "mean_droplet_size",
+    "pattern_length",
+    "structure_factor",
+    "peak_wavenumber",
+    "peak_wavelength",
+    "arrest_time",
+    "is_arrested",
+    "coarsening_exponent",
+    "default_threshold",
+    "grid_spacing",
+    "domain_length",
+    "analyse",
+]
+
+PeakRefinement = Literal["parabolic", "sinc", "none"]
+
+
+# --------------------------------------------------------------------------- helpers
+def _profiles(phi: ArrayLike) -> NDArray[np.float64]:
+    """``phi`` as a float array with at least one dimension (space is the last axis)."""
+    phi = np.asarray(phi, dtype=float)
+    if phi.ndim == 0:
+        raise ValueError("phi must have at least one (spatial) dimension, got a scalar")
+    if phi.shape[-1] < 2:
+        raise ValueError(f"phi needs at least 2 grid points along its last axis, got {phi.shape[-1]}")
+    return phi
+
+
+def _thresholds(phi: NDArray[np.float64], threshold: ArrayLike | None) -> NDArray[np.float64]:
+    """Threshold broadcast against ``phi``; ``None`` means each profile's own spatial mean."""
+    if threshold is None:
+        return phi.mean(axis=-1, keepdims=True)
+    threshold = np.asarray(threshold, dtype=float)
+    if threshold.ndim == 0:
+        return threshold
+    # one threshold per profile: shape phi.shape[:-1]
+    return np.broadcast_to(threshold, phi.shape[:-1])[..., np.newaxis]
+
+
+def _interfaces(
+    phi: NDArray[np.float64], threshold: ArrayLike | None
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_], NDArray[np.float64], NDArray[np.float64]]:
+    """Inside mask, left/right interface masks and the sub-grid distances (in units of dx).
+
+    ``left[..., i]`` marks the first point of a droplet (``i`` inside, ``i-1`` outside);
+    ``right[..., j]`` the last one (``j`` inside, ``j+1`` outside). ``a[..., i]`` is the distance,
+    in grid spacings, from ``x_i`` back to the threshold crossing between ``x_{i-1}`` and ``x_i``;
+    ``b[..., j]`` the distance from ``x_j`` forward to the crossing between ``x_j`` and
+    ``x_{j+1}``. Both lie in (0, 1] and are 0 away from interfaces.
+    """
+    thr = _thresholds(phi, threshold)
+    inside = phi < thr
+    previous = np.roll(phi, 1, axis=-1)
+    following = np.roll(phi, -1, axis=-1)
+    left = inside & ~np.roll(inside, 1, axis=-1)
+    right = inside & ~np.roll(inside, -1, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = np.where(left, (thr - phi) / (previous - phi), 0.0)
+        b = np.where(right, (thr - phi) / (following - phi), 0.0)
+    return inside, left, right, a, b
+
+
+def _droplet_statistics(
+    phi: NDArray[np.float64], dx: float, threshold: ArrayLike | None, interpolate: bool = True
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Droplet count and summed droplet length of each profile, from one pass."""
+    inside, left, _, a, b = _interfaces(phi, threshold)
+    count = left.sum(axis=-1)
+    n_inside = np.where(count > 0, inside.sum(axis=-1), 0)
+    if interpolate:
+        total = (n_inside - count + a.sum(axis=-1) + b.sum(axis=-1)) * dx
+    else:
+        total = n_inside * dx
+    return count, total
+
+
+class Droplet(NamedTuple):
+    """One droplet of a periodic profile (see :func:`find_droplets`).
+
+    Attributes
+    ----------
+    start, end : int
+        Indices of its first and last grid point (inclusive). ``end < start`` for a droplet that
+        wraps around ``x = 0 = L``.
+    n_points : int
+        Number of grid points inside the droplet.
+    size : float
+        Lab-frame length between the two interpolated threshold crossings.
+    left, right : float
+        Positions of the left and right interfaces (threshold crossings), in ``[0, L)``.
+    center : float
+        Midpoint between the two interfaces, in ``[0, L)``.
+    """
+
+    start: int
+    end: int
+    n_points: int
+    size: float
+    left: float
+    right: float
+    center: float
+
+
+# --------------------------------------------------------------------------- droplets
+def find_droplets(phi: ArrayLike, dx: float, threshold: float | None = None) -> list[Droplet]:
+    """All droplets of one periodic profile, ordered by their first grid point.
+
+    Parameters
+    ----------
+    phi : array_like, shape (N,)
+        Network volume fraction at ``x_i = i dx`` on a periodic domain of length ``L = N dx``.
+    dx : float
+        Grid spacing.
+    threshold : float, optional
+        A point with ``phi < threshold`` is inside a droplet. Default: the spatial mean of ``phi``
+        (which equals ``phi_mean`` for a mass-conserving run).
+
+    Returns
+    -------
+    list of Droplet
+        Empty when ``phi`` lies entirely above, or entirely below, the threshold (no interface).
+        A droplet wrapping around ``x = 0 = L`` appears once, with ``end < start``.
+    """
+    phi = _profiles(phi)
+    if phi.ndim != 1:
+        raise ValueError(f"find_droplets takes one profile of shape (N,), got shape {phi.shape}")
+    n = phi.size
+    length = n * dx
+    _, left, right, a, b = _interfaces(phi, threshold)
+    starts = np.flatnonzero(left)
+    ends = np.flatnonzero(right)
+    if starts.size == 0:
+        return []
+    if ends[0] < starts[0]:  # the first end closes the droplet that wraps around x = 0
+        ends = np.roll(ends, -1)
+    n_points = (ends - starts) % n + 1
+    sizes = (n_points - 1 + a[starts] + b[ends]) * dx
+    lefts = np.mod(starts * dx - a[starts] * dx, length)
+    rights = np.mod(ends * dx + b[ends] * dx, length)
+    centers = np.mod(lefts + 0.5 * sizes, length)
+    return [
+        Droplet(int(s), int(e), int(k), float(r), float(xl), float(xr), float(xc))
+        for s, e, k, r, xl, xr, xc in zip(starts, ends, n_points, sizes, lefts, rights, centers)
+    ]
+
+
+def droplet_count(phi: ArrayLike, threshold: ArrayLike | None = None) -> NDArray[np.int64]:
+    """Number of droplets of each profile (vectorised over all but the last axis).
+
+    Parameters
+    ----------
+    phi : array_like, shape (..., N)
+        Periodic profile(s); the last axis is space.
+    threshold : float or array_like of shape phi.shape[:-1], optional
+        Inside-droplet criterion ``phi < threshold``; default: each profile's spatial mean.
+
+    Returns
+    -------
+    ndarray of int, shape phi.shape[:-1]
+        0 for a profile entirely above or entirely below the threshold.
+    """
+    phi = _profiles(phi)
+    _, left, _, _, _ = _interfaces(phi, threshold)
+    return left.sum(axis=-1)
+
+
+def droplet_sizes(
+    phi: ArrayLike, dx: float, threshold: ArrayLike | None = None, interpolate: bool = True
+) -> NDArray[np.float64] | list[NDArray[np.float64]]:
+    """Lab-frame sizes of the droplets of a profile, or of each profile of a history.
+
+    Parameters
+    ----------
+    phi : array_like, shape (N,) or (T, N)
+        Periodic profile(s).
+    dx : float
+        Grid spacing.
+    threshold : float or array_like of shape (T,), optional
+        Default: each profile's spatial mean.
+    interpolate : bool
+        True (default): distance between the interpolated threshold crossings. False: number of
+        grid points times ``dx``.
+
+    Returns
+    -------
+    ndarray or list of ndarray
+        For one profile, the sizes ordered by first grid point; for a history, one such array per
+        time (their lengths differ).
+    """
+    phi = _profiles(phi)
+    if phi.ndim == 1:
+        return np.array(
+            [d.size if interpolate else d.n_points * dx for d in find_droplets(phi, dx, threshold)]
+        )
+    if phi.ndim != 2:
+        raise ValueError(f"droplet_sizes takes shape (N,) or (T, N), got {phi.shape}")
+    thr = [None] * phi.shape[0] if threshold is None else np.broadcast_to(
+        np.asarray(threshold, dtype=float), phi.shape[:1]
+    )
+    return [droplet_sizes(row, dx, t, interpolate) for row, t in zip(phi, thr)]  # type: ignore[misc]
+
+
+def total_droplet_size(
+    phi: ArrayLike, dx: float, threshold: ArrayLike | None = None, interpolate: bool = True
+) -> NDArray[np.float64]:
+    """Summed lab-frame length of all droplets of each profile (vectorised).
+
+    With ``interpolate=True`` it equals the sum of :func:`droplet_sizes`; it is 0 when there is no
+    droplet (including a profile entirely below the threshold).
+
+    Parameters
+    ----------
+    phi : array_like, shape (..., N)
+    dx : float
+    threshold : float or array_like of shape phi.shape[:-1], optional
+    interpolate : bool
+
+    Returns
+    -------
+    ndarray, shape phi.shape[:-1]
+    """
+    return _droplet_statistics(_profiles(phi), dx, threshold, interpolate)[1]
+
+
+def mean_droplet_size(
+    phi: ArrayLike, dx: float, threshold: ArrayLike | None = None, interpolate: bool = True
+) -> NDArray[np.float64]:
+    """Mean lab-frame droplet size R of each profile (vectorised); NaN where there is no droplet.
+
+    Parameters
+    ----------
+    phi : array_like, shape (..., N)
+    dx : float
+    threshold : float or array_like of shape phi.shape[:-1], optional
+        Default: each profile's spatial mean.
+    interpolate : bool
+        Interpolated interface positions (default) or whole grid cells.
+
+    Returns
+    -------
+    ndarray, shape phi.shape[:-1]
+    """
+    count, total = _droplet_statistics(_profiles(phi), dx, threshold, interpolate)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(count > 0, total / np.maximum(count, 1), np.nan)
+
+
+def pattern_length(count: ArrayLike, L: float) -> NDArray[np.float64]:
+    """Pattern length ``L_patt = L / droplet_count``; NaN where the count is 0.
+
+    Parameters
+    ----------
+    count : array_like
+        Droplet counts (integers, or ensemble means).
+    L : float
+        Domain length.
+
+    Returns
+    -------
+    ndarray, same shape as ``count``
+    """
+    count = np.asarray(count, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(count > 0, L / np.where(count > 0, count, 1.0), np.nan)
+
+
+# --------------------------------------------------------------------------- structure factor
+def structure_factor(phi: ArrayLike, dx: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Structure factor ``S(q) = |FFT(phi - <phi>)|^2 / N`` of periodic profile(s).
+
+    Parameters
+    ----------
+    phi : array_like, shape (..., N)
+        Periodic profile(s), the last axis is space.
+    dx : float
+        Grid spacing.
+
+    Returns
+    -------
+    q : ndarray, shape (N // 2 + 1,)
+        Wavenumbers ``2 pi n / L``, ``n = 0 .. N // 2``.
+    S : ndarray, shape (..., N // 2 + 1)
+        Structure factor; ``S[..., 0] = 0``. Uncorrelated noise of variance ``v`` has ``<S> = v``.
+    """
+    phi = _profiles(phi)
+    n = phi.shape[-1]
+    amplitude = np.fft.rfft(phi - phi.mean(axis=-1, keepdims=True), axis=-1)
+    S = (amplitude.real**2 + amplitude.imag**2) / n
+    S[..., 0] = 0.0
+    q = 2.0 * np.pi * np.fft.rfftfreq(n, d=dx)
+    return q, S
+
+
+def _peak_mode(S: NDArray[np.float64], refine: PeakRefinement) -> NDArray[np.float64]:
+    """Fractional mode number of the maximum of S over n >= 1 (NaN where S vanishes)."""
+    n_modes = S.shape[-1]
+    n = np.argmax(S[..., 1:], axis=-1)[..., np.newaxis] + 1
+    centre = np.take_along_axis(S, n, axis=-1)[..., 0]
+    mode = n[..., 0].astype(float)
+    if refine != "none" and n_modes > 3:
+        # neighbours; refinement is skipped at n = 1 (S(0) = 0 is artificial) and at the last mode
+        inner = (n[..., 0] > 1) & (n[..., 0] < n_modes - 1)
+        lo = np.take_along_axis(S, np.clip(n - 1, 0, n_modes - 1), axis=-1)[..., 0]
+        hi = np.take_along_axis(S, np.clip(n + 1, 0, n_modes - 1), axis=-1)[..., 0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if refine == "parabolic":
+                curvature = lo - 2.0 * centre + hi
+                shift = np.where(curvature < 0, 0.5 * (lo - hi) / curvature, 0.0)
+            elif refine == "sinc":
+                # |FFT| of a sinusoid falls off as |sin(pi d)/(pi d)|: the ratio r of the larger
+                # neighbour's magnitude to the peak's gives the offset r / (1 + r) exactly
+                bigger = np.maximum(lo, hi)
+                r = np.sqrt(bigger / centre)
+                shift = np.where(hi >= lo, 1.0, -1.0) * r / (1.0 + r)
+            else:
+                raise ValueError(f"refine = {refine!r}: choose 'parabolic', 'sinc' or 'none'")
+        shift = np.where(inner & np.isfinite(shift), np.clip(shift, -0.5, 0.5), 0.0)
+        mode = mode + shift
+    elif refine not in ("parabolic", "sinc", "none"):
+        raise ValueError(f"refine = {refine!r}: choose 'parabolic', 'sinc' or 'none'")
+    return np.where(centre > 0, mode, np.nan)
+
+
+def peak_wavenumber(
+    phi: ArrayLike, dx: float, refine: PeakRefinement = "parabolic"
+) -> NDArray[np.float64]:
+    """Wavenumber q* of the maximum of the structure factor (q = 0 excluded), vectorised.
+
+    Parameters
+    ----------
+    phi : array_like, shape (..., N)
+        Periodic profile(s).
+    dx : float
+        Grid spacing.
+    refine : {"parabolic", "sinc", "none"}
+        Sub-bin refinement of the peak position from the two neighbouring modes (never by more
+        than half a bin, and not at the first or last mode):
+
+        - ``"parabolic"`` (default): vertex of the parabola through ``S`` at the three modes;
+          accurate for broad peaks spanning several modes, as produced by coarsening droplet
+          patterns, but biased towards the central mode for a single sharp line.
+        - ``"sinc"``: the ratio ``r`` of the neighbouring to the central ``|FFT|`` gives the
+          offset ``r / (1 + r)``, exact for one sinusoid whose number of periods over ``L`` is not
+          an integer (spectral leakage); error of order ``1/m`` bins for ``m`` periods, from the
+          mirror line at ``-q``.
+        - ``"none"``: the mode number itself.
+
+        A sinusoid with an integer number of periods is found exactly by all three.
+
+    Returns
+    -------
+    ndarray, shape phi.shape[:-1]
+        ``2 pi n* / L`` with fractional mode number ``n*``; NaN for a spatially uniform profile.
+    """
+    phi = _profiles(phi)
+    _, S = structure_factor(phi, dx)
+    uniform = np.ptp(phi, axis=-1) == 0
+    mode = _peak_mode(S, refine)
+    return np.where(uniform, np.nan, 2.0 * np.pi * mode / (phi.shape[-1] * dx))
+
+
+def peak_wavelength(
+    phi: ArrayLike, dx: float, refine: PeakRefinement = "parabolic"
+) -> NDArray[np.float64]:
+    """Wavelength ``2 pi / q*`` of the structure-factor peak; see :func:`peak_wavenumber`.
+
+    Returns
+    -------
+    ndarray, shape phi.shape[:-1]
+        ``L / n*``; NaN for a spatially uniform profile.
+    """
+    return 2.0 * np.pi / peak_wavenumber(phi, dx, refine)
+
+
+# --------------------------------------------------------------------------- arrest
+def arrest_time(
+    times: ArrayLike,
+    counts: ArrayLike,
+    *,
+    tolerance: float = 0.0,
+    min_intervals: int = 1,
+) -> NDArray[np.float64] | float:
+    """Earliest output time from which the droplet count keeps its final value.
+
+    The count series is arrested at ``times[k]`` for the smallest ``k`` with
+    ``|counts[k:] - counts[-1]| <= tolerance``, provided at least ``min_intervals`` output
+    intervals follow ``times[k]``; otherwise (in particular when the count changed over the last
+    output interval) the run is not arrested and the result is NaN. A series that never changes
+    is arrested from ``times[0]``.
+
+    Parameters
+    ----------
+    times : array_like, shape (T,)
+        Output times, increasing.
+    counts : array_like, shape (..., T)
+        Droplet count series (integers, or ensemble means with a ``tolerance``); several series
+        along leading axes are treated independently. NaN entries count as changes.
+    tolerance : float
+        Largest deviation from the final count that is not a change (default 0: exact).
+    min_intervals : int
+        Number of unchanged output intervals needed at the end of the run (default 1).
+
+    Returns
+    -------
+    float or ndarray of shape counts.shape[:-1]
+    """
+    times = np.asarray(times, dtype=float)
+    counts = np.asarray(counts, dtype=float)
+    if counts.shape[-1:] != times.shape or times.ndim != 1:
+        raise ValueError(
+            f"counts (shape {counts.shape}) must have the length of times (shape {times.shape}) "
+            "along its last axis"
+        )
+    if min_intervals < 1:
+        raise ValueError(f"min_intervals = {min_intervals} must be >= 1")
+    n = times.size
+    changed = ~(np.abs(counts - counts[..., -1:]) <= tolerance)
+    # index of the last changed entry, -1 if none
+    last_changed = n - 1 - np.argmax(changed[..., ::-1], axis=-1)
+    last_changed = np.where(changed.any(axis=-1), last_changed, -1)
+    first_steady = last_changed + 1
+    arrested = (n - 1 - first_steady) >= min_intervals
+    result = np.where(arrested, times[np.clip(first_steady, 0, n - 1)], np.nan)
+    return float(result) if result.ndim == 0 else result
+
+
+def is_arrested(
+    times: ArrayLike, counts: ArrayLike, *, tolerance: float = 0.0, min_intervals: int = 1
+) -> NDArray[np.bool_] | bool:
+    """True where :func:`arrest_time` finds an arrest (same parameters)."""
+    t = np.isfinite(arrest_time(times, counts, tolerance=tolerance, min_intervals=min_intervals))
+    return bool(t) if np.ndim(t) == 0 else t
+
+
+def coarsening_exponent(
+    times: ArrayLike,
+    values: ArrayLike,
+    t_min: float | None = None,
+    t_max: float | None = None,
+) -> float:
+    """Exponent alpha of a power law ``values ~ times^alpha`` by least squares in log-log.
+
+    Only points with ``t_min <= t <= t_max`` (bounds optional) and positive finite ``t`` and
+    ``values`` are used; e.g. ``alpha`` of the mean droplet size R(t), or minus that of the count.
+
+    Parameters
+    ----------
+    times, values : array_like, shape (T,)
+    t_min, t_max : float, optional
+
+    Returns
+    -------
+    float
+        NaN with fewer than two usable points.
+    """
+    t = np.asarray(times, dtype=float)
+    v = np.asarray(values, dtype=float)
+    use = np.isfinite(t) & np.isfinite(v) & (t > 0) & (v > 0)
+    if t_min is not None:
+        use &= t >= t_min
+    if t_max is not None:
+        use &= t <= t_max
+    if np.count_nonzero(use) < 2 or np.ptp(t[use]) == 0:
+        return float("nan")
+    slope, _ = np.polyfit(np.log(t[use]), np.log(v[use]), 1)
+    return float(slope)
+
+
+# --------------------------------------------------------------------------- datasets
+def grid_spacing(ds: xr.Dataset) -> float:
+    """Grid spacing of a run: attribute ``dx``, else the spacing of coordinate ``x``."""
+    if "dx" in ds.attrs:
+        return float(ds.attrs["dx"])
+    x = np.asarray(ds["x"], dtype=float)
+    if x.size < 2:
+        raise ValueError("cannot infer dx: no 'dx' attribute and fewer than two x points")
+    return float(x[1] - x[0])
+
+
+def domain_length(ds: xr.Dataset) -> float:
+    """Domain length of a run: attribute ``L``, else ``N dx``."""
+    if "L" in ds.attrs:
+        return float(ds.attrs["L"])
+    return ds.sizes["x"] * grid_spacing(ds)
+
+
+def default_threshold(ds: xr.Dataset) -> float | NDArray[np.float64]:
+    """Droplet threshold of a run: attribute ``phi_mean``, else the spatial mean at each time."""
+    if "phi_mean" in ds.attrs:
+        return float(ds.attrs["phi_mean"])
+    return np.asarray(ds["phi"].mean("x"), dtype=float)
+
+
+def analyse(
+    ds: xr.Dataset, threshold: float | None = None, refine: PeakRefinement = "parabolic"
+) -> xr.Dataset:
+    """Observables of a simulation at every output time.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A run: ``phi(time, x)`` on the periodic grid, attributes ``L``, ``dx`` and the model
+        parameters (``dx`` and ``L`` are inferred from ``x`` when missing).
+    threshold : float, optional
+        Droplet threshold; default ``ds.attrs["phi_mean"]`` (else the spatial mean of ``phi``).
+    refine : {"parabolic", "sinc", "none"}
+        Refinement of the structure-factor peak, see :func:`peak_wavenumber`.
+
+    Returns
+    -------
+    xarray.Dataset
+        On dimension ``time``: ``droplet_count`` (int), ``mean_droplet_size`` (R, lab frame, NaN
+        without droplets), ``pattern_length`` (L / count, NaN without droplets),
+        ``peak_wavenumber`` and ``peak_wavelength`` (structure factor, NaN for a uniform
+        profile), and ``free_energy`` and ``mass`` copied from ``ds`` when present. Attributes of
+        ``ds`` are carried over, with ``threshold`` and ``peak_refinement`` added.
+    """
+    phi_da = ds["phi"].transpose("time", "x")
+    phi = np.asarray(phi_da.values, dtype=float)
+    dx = grid_spacing(ds)
+    L = domain_length(ds)
+    thr = default_threshold(ds) if threshold is None else float(threshold)
+
+    # blocks of output times bound the memory of the temporaries (~ 2e6 values per array)
+    n_time = phi.shape[0]
+    count = np.zeros(n_time, dtype=np.int64)
+    total = np.zeros(n_time)
+    q_peak = np.zeros(n_time)
+    block = max(1, 2_000_000 // phi.shape[1])
+    thr_rows = np.broadcast_to(np.asarray(thr, dtype=float), (n_time,))
+    for start in range(0, n_time, block):
+        rows = slice(start, start + block)
+        count[rows], total[rows] = _droplet_statistics(phi[rows], dx, thr_rows[rows])
+        q_peak[rows] = peak_wavenumber(phi[rows], dx, refine)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mean_size = np.where(count > 0, total / np.maximum(count, 1), np.nan)
+    out = xr.Dataset(
+        {
+            "droplet_count": ("time", count),
+            "mean_droplet_size": ("time", mean_size),
+            "pattern_length": ("time", pattern_length(count, L)),
+            "peak_wavenumber": ("time", q_peak),
+            "peak_wavelength": ("time", 2.0 * np.pi / q_peak),
+        },
+        coords={"time": ds["time"].values},
+        attrs=dict(ds.attrs),
+    )
+    for name in ("free_energy", "mass"):
+        if name in ds:
+            out[name] = ds[name]
+    descriptions = {
+        "droplet_count": "number of droplets (periodic runs with phi < threshold)",
+        "mean_droplet_size": "mean droplet length R in the lab frame (interpolated interfaces)",
+        "pattern_length": "L / droplet_count",
+        "peak_wavenumber": "wavenumber of the structure-factor maximum (q > 0)",
+        "peak_wavelength": "2 pi / peak_wavenumber",
+    }
+    for name, text in descriptions.items():
+        out[name].attrs["long_name"] = text
+    out.attrs["threshold"] = float(thr) if np.ndim(thr) == 0 else "spatial mean of phi"
+    out.attrs["peak_refinement"] = refine
+    return out

@@ -1,0 +1,383 @@
+"""Variable-order, variable-step BDF/NDF integrator for ``M y' = f(y)``.
+
+The method is the quasi-constant step-size formulation of the numerical differentiation
+formulas (NDF) of Shampine & Reichelt, "The MATLAB ODE Suite", SIAM J. Sci. Comput. 18
+(1997) -- the family behind MATLAB's ``ode15s`` that the paper used -- with orders 1 to 5,
+extended to semi-explicit index-1 DAEs by the singular mass matrix ``M``. The solution
+history is kept as scaled backward differences ``D``; a change of step size rescales them.
+
+What makes it fast on the gel problem:
+
+* the Newton matrix ``M - c J`` is cyclic block-banded and factorised by the compiled
+  solver of :mod:`gelphase.linalg` (block half-bandwidth 2, one block per grid point);
+* the Jacobian ``J`` is reused across steps until Newton fails to converge with it or it
+  is older than ``jacobian_max_age`` steps, and the factorisation is reused while the
+  coefficient ``c = h / alpha_k`` stays within ``refactor_threshold`` of the value it was
+  factorised with (the strategy of CVODE/IDA); algebraic rows are scaled with the
+  factorised coefficient so that their Newton step is exact;
+* the local error test and the step-size control use the differential unknowns (phi)
+  only; the algebraic fields follow from phi exactly.
+
+Output at requested times is interpolated from the BDF polynomial, so the sequence of steps
+does not depend on the output times, and a checkpoint taken between steps
+(:meth:`BDFIntegrator.get_state`) continues bit-identically.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..discretisation import BLOCK_HALF_BANDWIDTH, Discretisation, blocks_to_sparse
+from .base import IntegrationError, Integrator, StateCheck
+
+__all__ = ["BDFIntegrator"]
+
+MAX_ORDER = 5
+NEWTON_MAXITER = 4
+MIN_FACTOR = 0.2
+MAX_FACTOR = 10.0
+SAFETY = 0.9
+EPS = np.finfo(float).eps
+
+# NDF coefficients (Shampine & Reichelt 1997, table 1); kappa = 0 gives the classical BDF
+_KAPPA_NDF = np.array([0.0, -0.1850, -1.0 / 9.0, -0.0823, -0.0415, 0.0])
+_GAMMA = np.hstack((0.0, np.cumsum(1.0 / np.arange(1, MAX_ORDER + 1))))
+
+
+def _coefficients(kappa: NDArray) -> tuple[NDArray, NDArray]:
+    alpha = (1.0 - kappa) * _GAMMA
+    error_const = kappa * _GAMMA + 1.0 / np.arange(1, MAX_ORDER + 2)
+    return alpha, error_const
+
+
+def _rescale_matrix(order: int, factor: float) -> NDArray:
+    """Matrix R with ``D_new = (R U)^T D`` for a step-size change by ``factor`` (S&R eq. 2.8)."""
+    i = np.arange(1, order + 1)[:, None]
+    j = np.arange(1, order + 1)
+    m = np.zeros((order + 1, order + 1))
+    m[1:, 1:] = (i - 1 - factor * j) / i
+    m[0] = 1.0
+    return np.cumprod(m, axis=0)
+
+
+def _change_step(D: NDArray, order: int, factor: float) -> None:
+    r = _rescale_matrix(order, factor)
+    u = _rescale_matrix(order, 1.0)
+    ru = r @ u
+    D[: order + 1] = ru.T @ D[: order + 1]
+
+
+class _SparseLU:
+    """Fallback factorisation with SuperLU on the cyclic matrix (reference / comparison)."""
+
+    def __init__(self, blocks: NDArray):
+        import scipy.sparse.linalg as spla
+
+        self._lu = spla.splu(blocks_to_sparse(blocks).tocsc())
+
+    def solve(self, rhs: NDArray) -> NDArray:
+        return self._lu.solve(rhs)
+
+
+def _factorise(blocks: NDArray, method: str):
+    if method == "splu":
+        return _SparseLU(blocks)
+    from ..linalg import CyclicBlockBandedLU
+
+    return CyclicBlockBandedLU(blocks)
+
+
+class BDFIntegrator(Integrator):
+    """gelphase's own stiff integrator (variable-order NDF/BDF, orders 1-5).
+
+    Parameters
+    ----------
+    disc, t0, y0, rtol, atol, max_step, first_step, check
+        See :class:`~gelphase.integrators.base.Integrator`.
+    max_order : int
+        Highest order used (1..5).
+    ndf : bool
+        Use the NDF variant (ode15s default) rather than classical BDF.
+    jacobian_max_age : int
+        Recompute the Jacobian after this many accepted steps even if Newton converges.
+    refactor_threshold : float
+        Refactorise when ``|c / c_factorised - 1|`` exceeds this.
+    linear_solver : {"block", "splu"}
+        Compiled cyclic block-banded LU (default) or SuperLU on the sparse matrix.
+    min_step : float
+        Step-size floor; below it the integration fails with :class:`IntegrationError`.
+    newton_tol : float
+        Newton iterations stop when the estimated remaining error, in the norm of the local
+        error test (weights ``atol + rtol |y|``), is below this (0.05, as ``ode15s``).
+    """
+
+    name: ClassVar[str] = "bdf"
+
+    def __init__(
+        self,
+        disc: Discretisation,
+        t0: float,
+        y0: NDArray[np.float64],
+        *,
+        rtol: float = 1e-6,
+        atol: float = 1e-8,
+        max_step: float = np.inf,
+        first_step: float | None = None,
+        check: StateCheck | None = None,
+        max_order: int = MAX_ORDER,
+        ndf: bool = True,
+        jacobian_max_age: int = 50,
+        refactor_threshold: float = 0.3,
+        linear_solver: str = "block",
+        min_step: float = 1e-14,
+        newton_tol: float = 0.05,
+    ) -> None:
+        super().__init__(
+            disc, t0, y0, rtol=rtol, atol=atol, max_step=max_step, first_step=first_step, check=check
+        )
+        if not 1 <= max_order <= MAX_ORDER:
+            raise ValueError(f"max_order = {max_order} is out of range: 1 <= max_order <= {MAX_ORDER}")
+        if linear_solver not in ("block", "splu"):
+            raise ValueError(f"linear_solver = {linear_solver!r}: choose 'block' or 'splu'")
+        self.max_order = int(max_order)
+        self.alpha, self.error_const = _coefficients(_KAPPA_NDF if ndf else np.zeros(MAX_ORDER + 1))
+        self.jacobian_max_age = int(jacobian_max_age)
+        self.refactor_threshold = float(refactor_threshold)
+        self.linear_solver = linear_solver
+        self.min_step = float(min_step)
+        self.newton_tol = float(newton_tol)
+
+        self._mass = disc.mass_diagonal
+        self._diff = disc.differential
+        self._b = disc.n_fields
+        self._diag_index = np.arange(self._b)
+
+        f0 = self._rhs(self.y)
+        ydot0 = np.where(self._diff, f0, 0.0)
+        self.h = self._initial_step(self.y, ydot0) if first_step is None else float(first_step)
+        self.h = min(self.h, self.max_step)
+        self.order = 1
+        self.D = np.zeros((MAX_ORDER + 3, self.y.size))
+        self.D[0] = self.y
+        self.D[1] = ydot0 * self.h
+        self.n_equal_steps = 0
+        self.jac = self._jacobian(self.y)
+        self.jac_current = True
+        self.jac_age = 0
+        self.lu = None
+        self.c_lu = np.nan
+
+    # ------------------------------------------------------------------ plumbing
+    def _rhs(self, y: NDArray) -> NDArray:
+        self.stats.rhs_calls += 1
+        return self.disc.rhs(y)
+
+    def _jacobian(self, y: NDArray) -> NDArray:
+        self.stats.jacobians += 1
+        return self.disc.jacobian(y)
+
+    def _factor(self, c: float) -> None:
+        a = -c * self.jac
+        a[:, BLOCK_HALF_BANDWIDTH, self._diag_index, self._diag_index] += self._mass[: self._b]
+        self.lu = _factorise(a, self.linear_solver)
+        self.c_lu = c
+        self.stats.factorizations += 1
+
+    def _norm(self, x: NDArray) -> float:
+        return float(np.sqrt(np.mean(x[self._diff] ** 2)))
+
+    def _initial_step(self, y: NDArray, ydot: NDArray) -> float:
+        scale = self.atol + self.rtol * np.abs(y)
+        d0 = self._norm(y / scale)
+        d1 = self._norm(ydot / scale)
+        h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
+        return float(min(h0, 1e-2))
+
+    @property
+    def step_size(self) -> float:
+        return self.h
+
+    # ------------------------------------------------------------------ stepping
+    def _newton(self, y_pred: NDArray, c: float, psi: NDArray, scale: NDArray):
+        """Solve ``M (psi + d) = c f(y_pred + d)`` by modified Newton; returns (ok, y, d)."""
+        d = np.zeros_like(y_pred)
+        y = y_pred.copy()
+        dy_norm_old = None
+        mpsi = self._mass * psi
+        ratio = self.c_lu / c
+        for k in range(NEWTON_MAXITER):
+            phi = y[:: self._b]
+            if not (np.all(phi > 0.0) and np.all(phi < 1.0)):
+                return False, y, d
+            f = self._rhs(y)
+            # differential rows: c f - M (psi + d); algebraic rows: scaled by the factorised c
+            r = np.where(self._diff, c * f - mpsi - self._mass * d, self.c_lu * f)
+            dy = self.lu.solve(r)
+            if ratio != 1.0:
+                dy[self._diff] *= 2.0 / (1.0 + 1.0 / ratio)
+            self.stats.newton_iterations += 1
+            if not np.all(np.isfinite(dy)):
+                return False, y, d
+            dy_norm = float(np.sqrt(np.mean((dy / scale) ** 2)))
+            rate = None if dy_norm_old is None else dy_norm / dy_norm_old
+            if rate is not None and (
+                rate >= 1.0
+                or rate ** (NEWTON_MAXITER - k) / (1.0 - rate) * dy_norm > self.newton_tol
+            ):
+                return False, y, d
+            y += dy
+            d += dy
+            if dy_norm == 0.0 or (rate is not None and rate / (1.0 - rate) * dy_norm < self.newton_tol):
+                return True, y, d
+            dy_norm_old = dy_norm
+        return False, y, d
+
+    def _reject(self, factor: float) -> None:
+        _change_step(self.D, self.order, factor)
+        self.h *= factor
+        self.n_equal_steps = 0
+        self.stats.failed_steps += 1
+
+    def step(self) -> None:
+        """Take one accepted step (retrying with smaller steps as needed)."""
+        while True:
+            if self.h < self.min_step * max(1.0, abs(self.t)):
+                raise IntegrationError(self.t, self.h, "step size underflow (repeated Newton or error-test failures)")
+            order = self.order
+            t_new = self.t + self.h
+            D = self.D
+            y_pred = D[: order + 1].sum(axis=0)
+            scale = self.atol + self.rtol * np.abs(y_pred)
+            psi = (D[1 : order + 1].T @ _GAMMA[1 : order + 1]) / self.alpha[order]
+            c = self.h / self.alpha[order]
+
+            converged = False
+            while True:
+                if (
+                    self.lu is None
+                    or abs(c / self.c_lu - 1.0) > self.refactor_threshold
+                ):
+                    self._factor(c)
+                converged, y_new, d = self._newton(y_pred, c, psi, scale)
+                if converged or self.jac_current:
+                    break
+                self.jac = self._jacobian(y_pred)
+                self.jac_current = True
+                self.jac_age = 0
+                self.lu = None
+            if not converged:
+                self.stats.newton_failures += 1
+                self._reject(0.25)
+                continue
+
+            message = None if self.check is None else self.check(y_new)
+            if message is not None:
+                self._reject(0.5)
+                continue
+
+            scale = self.atol + self.rtol * np.abs(y_new)
+            error = self.error_const[order] * d
+            error_norm = self._norm(error / scale)
+            if error_norm > 1.0:
+                factor = max(MIN_FACTOR, SAFETY * error_norm ** (-1.0 / (order + 1)))
+                self.stats.error_test_failures += 1
+                self._reject(factor)
+                continue
+            break
+
+        # accepted
+        self.stats.steps += 1
+        self.t = t_new
+        self.y = y_new
+        self.jac_current = False
+        self.jac_age += 1
+        D[order + 2] = d - D[order + 1]
+        D[order + 1] = d
+        for i in reversed(range(order + 1)):
+            D[i] += D[i + 1]
+        if self.jac_age >= self.jacobian_max_age:
+            self.jac = self._jacobian(y_new)
+            self.jac_current = True
+            self.jac_age = 0
+            self.lu = None
+
+        self.n_equal_steps += 1
+        if self.n_equal_steps < order + 1:
+            return
+        err_m = (
+            self._norm(self.error_const[order - 1] * D[order] / scale) if order > 1 else np.inf
+        )
+        err_p = (
+            self._norm(self.error_const[order + 1] * D[order + 2] / scale)
+            if order < self.max_order
+            else np.inf
+        )
+        with np.errstate(divide="ignore"):
+            norms = np.array([err_m, error_norm, err_p])
+            factors = norms ** (-1.0 / np.arange(order, order + 3))
+        delta = int(np.argmax(factors)) - 1
+        self.order = order + delta
+        factor = min(MAX_FACTOR, SAFETY * float(np.max(factors)))
+        factor = min(factor, self.max_step / self.h)
+        _change_step(self.D, self.order, factor)
+        self.h *= factor
+        self.n_equal_steps = 0
+
+    def _interpolate(self, t: float) -> NDArray:
+        order = self.order
+        if t == self.t:
+            return self.D[0].copy()
+        x = (t - (self.t - self.h * np.arange(order))) / (self.h * (1 + np.arange(order)))
+        return self.D[0] + self.D[1 : order + 1].T @ np.cumprod(x)
+
+    def advance(self, t_out: float) -> NDArray[np.float64]:
+        start = time.perf_counter()
+        try:
+            while self.t < t_out:
+                self.step()
+        finally:
+            self.stats.wall_time += time.perf_counter() - start
+        return self._interpolate(t_out)
+
+    # ------------------------------------------------------------------ checkpoints
+    @property
+    def exact_restart(self) -> bool:
+        return True
+
+    def get_state(self) -> dict[str, Any]:
+        return {
+            "t": self.t,
+            "h": self.h,
+            "order": self.order,
+            "n_equal_steps": self.n_equal_steps,
+            "D": self.D.copy(),
+            "jac": self.jac.copy(),
+            "jac_current": self.jac_current,
+            "jac_age": self.jac_age,
+            "c_lu": self.c_lu if self.lu is not None else np.nan,
+            "stats": self.stats.as_dict(),
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        self.t = float(state["t"])
+        self.h = float(state["h"])
+        self.order = int(state["order"])
+        self.n_equal_steps = int(state["n_equal_steps"])
+        self.D = np.array(state["D"], dtype=float)
+        self.y = self.D[0].copy()
+        self.jac = np.array(state["jac"], dtype=float)
+        self.jac_current = bool(state["jac_current"])
+        self.jac_age = int(state["jac_age"])
+        c_lu = float(state["c_lu"])
+        stats = dict(state["stats"])
+        if np.isfinite(c_lu):
+            self._factor(c_lu)
+        else:
+            self.lu = None
+            self.c_lu = np.nan
+        for key, value in stats.items():
+            setattr(self.stats, key, type(getattr(self.stats, key))(value))
