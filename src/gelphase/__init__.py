@@ -6,11 +6,12 @@ non-local elastic networks".
 
 from importlib.metadata import PackageNotFoundError, version
 
-from .parameters import ParameterError, Parameters
-
 try:
     __version__ = version("gelphase")
 except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0.0.0+unknown"
 
-__all__ = ["Parameters", "ParameterError", "__version__"]
+from .parameters import ParameterError, Parameters  # noqa: E402
+from .simulation import Simulation, SimulationError, simulate  # noqa: E402
+
+__all__ = ["Parameters", "ParameterError", "Simulation", "SimulationError", "simulate", "__version__"]

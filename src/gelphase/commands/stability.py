@@ -1,0 +1,140 @@
+"""``gelphase stability``: linear stability of one homogeneous state (paper, section 3)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from typing import Any
+
+from ..parameters import FLUX_FORMS, STRESS_LAWS, Parameters
+
+__all__ = ["add_parser", "run", "analyse"]
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Register the ``stability`` sub-command."""
+    p = subparsers.add_parser(
+        "stability",
+        help="linear stability analysis of a homogeneous state",
+        description=(
+            "Linear stability of the uniformly swollen network: instability case (1-4), most "
+            "unstable wavenumber k*, its growth rate s(k*), the unstable band [k1, k2] and the "
+            "macroscopic and patterned spinodals (values of chi) at the given parameters. "
+            "The growth rate is that of the model as simulated (flux form A by default)."
+        ),
+    )
+    p.add_argument("--phi-mean", dest="phi_mean", type=float, required=True,
+                   help="mean network fraction phi_mean, 0 < phi_mean < 1")
+    p.add_argument("--chi", type=float, required=True, help="Flory interaction parameter chi")
+    p.add_argument("--G", dest="G", type=float, default=0.0, help="shear modulus G (default 0)")
+    p.add_argument("--K", dest="K", type=float, default=0.0, help="bulk modulus K (default 0)")
+    p.add_argument("--ell", type=float, default=0.0, help="non-locality length ell (default 0)")
+    p.add_argument("--phi0", type=float, default=1.0,
+                   help="relaxed network fraction phi0 (default 1)")
+    p.add_argument("--flux", choices=FLUX_FORMS, default="A",
+                   help="flux form: A as written in the paper (default), B as linearised there")
+    p.add_argument("--stress", choices=STRESS_LAWS, default="paper",
+                   help="non-local stress law (default: paper)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.add_argument("--plot", metavar="FILE", default=None,
+                   help="write the dispersion curve s(k) to FILE (format from the extension)")
+    return p
+
+
+def _finite_or_none(x: float) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def analyse(params: Parameters) -> dict[str, Any]:
+    """Stability summary of ``params`` as a JSON-ready dictionary.
+
+    Keys: ``case`` (int), ``k_star``, ``s_max``, ``band`` (``[k1, k2]`` or ``None``),
+    ``chi_spinodal_macro``, ``chi_spinodal_patterned``. Non-finite numbers become ``None``.
+    """
+    from .. import stability as st
+
+    k_star, s_max = st.most_unstable_wavenumber(params)
+    k1, k2 = st.unstable_band(params)
+    band = None
+    if math.isfinite(float(k1)) and math.isfinite(float(k2)):
+        band = [float(k1), float(k2)]
+    return {
+        "case": int(st.instability_case(params)),
+        "k_star": _finite_or_none(k_star),
+        "s_max": _finite_or_none(s_max),
+        "band": band,
+        "chi_spinodal_macro": _finite_or_none(st.chi_spinodal_macroscopic(params)),
+        "chi_spinodal_patterned": _finite_or_none(st.chi_spinodal_patterned(params)),
+    }
+
+
+def _format(params: Parameters, result: dict[str, Any]) -> str:
+    from ..stability import CASE_DESCRIPTIONS
+
+    band = result["band"]
+    band_text = "none (stable)" if band is None else f"[{band[0]:.6g}, {band[1]:.6g}]"
+    lines = [
+        str(params),
+        f"instability case            : {result['case']} ({CASE_DESCRIPTIONS[result['case']]})",
+        f"most unstable wavenumber k* : {result['k_star']:.6g}",
+        f"growth rate s(k*)           : {result['s_max']:.6g}",
+        f"unstable band [k1, k2]      : {band_text}",
+        f"chi on macroscopic spinodal : {result['chi_spinodal_macro']:.6g}",
+        f"chi on patterned spinodal   : {result['chi_spinodal_patterned']:.6g}",
+    ]
+    return "\n".join(lines)
+
+
+def _plot(params: Parameters, result: dict[str, Any], path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from .. import stability as st
+
+    scale = max(result["band"][1] if result["band"] else 0.0, result["k_star"] or 0.0)
+    if scale <= 0:
+        coef = st.dispersion_coefficients(params)
+        scale = math.sqrt(max(float(coef.Df), 0.0) + 1.0)
+    k = np.linspace(0.0, 1.6 * scale, 801)
+    s = st.growth_rate(k, params)
+    fig, ax = plt.subplots(figsize=(4.5, 3.2), layout="constrained")
+    ax.plot(k, s, color="C0", label=f"case {result['case']}")
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    if result["k_star"]:
+        ax.plot([result["k_star"]], [result["s_max"]], "o", color="C3", ms=4,
+                label=r"$k_*$")
+    if result["band"]:
+        ax.axvspan(*result["band"], color="C0", alpha=0.12, lw=0, label="unstable band")
+    ax.set_xlabel(r"wavenumber $k$")
+    ax.set_ylabel(r"growth rate $s$")
+    ax.set_title(
+        rf"$\bar\phi={params.phi_mean:g}$, $\chi={params.chi:g}$, $G={params.G:g}$, "
+        rf"$K={params.K:g}$, $\ell={params.ell:g}$ (flux {params.flux}, {params.stress})",
+        fontsize=8,
+    )
+    ax.legend(frameon=False, fontsize=8)
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``gelphase stability``; returns the exit code."""
+    params = Parameters(
+        phi_mean=args.phi_mean, chi=args.chi, G=args.G, K=args.K, ell=args.ell,
+        phi0=args.phi0, flux=args.flux, stress=args.stress,
+    )
+    result = analyse(params)
+    if args.json:
+        print(json.dumps(result, allow_nan=False))
+    else:
+        print(_format(params, result))
+    if args.plot:
+        _plot(params, result, args.plot)
+        if not args.json:
+            print(f"dispersion curve written to {args.plot}")
+    return 0

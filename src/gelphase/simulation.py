@@ -1,0 +1,489 @@
+"""Simulation runs: initial state, output times, streaming output, checkpoints, errors.
+
+:func:`simulate` is the one-call interface; :class:`Simulation` gives control (resume,
+inspection). A run advances the semi-discrete model of :mod:`gelphase.discretisation` with
+an integrator chosen by name (:mod:`gelphase.integrators`) and records, at every output
+time, the fields phi and sigma (at all or selected times) and scalar diagnostics (free
+energy, mass, droplet statistics). Output is streamed to disk as it is produced
+(:mod:`gelphase.io`) and a checkpoint is written at intervals, so a run killed at any moment
+resumes (:meth:`Simulation.resume`) and yields the same output as an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+import os
+import tempfile
+import time as _time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+from numpy.typing import ArrayLike, NDArray
+
+from . import __version__, analysis
+from .discretisation import Discretisation
+from .grid import PeriodicGrid
+from .integrators import IntegrationError, get_integrator
+from .io import RunDirectory, assemble, open_run
+from .parameters import ParameterError, Parameters
+
+__all__ = ["simulate", "Simulation", "SimulationError", "default_output_times", "initial_profile"]
+
+
+class SimulationError(RuntimeError):
+    """A run could not continue.
+
+    Attributes
+    ----------
+    t, h : float
+        Time reached and step size at failure.
+    reason : str
+        Why the integrator stopped.
+    output : pathlib.Path or None
+        The netCDF file holding everything computed up to the failure (valid and readable).
+    dataset : xarray.Dataset or None
+        The same data, loaded.
+    """
+
+    def __init__(self, t: float, h: float, reason: str, output: Path | None = None,
+                 dataset: xr.Dataset | None = None):
+        self.t, self.h, self.reason = float(t), float(h), reason
+        self.output = output
+        self.dataset = dataset
+        where = f"; output up to t = {t:.6g} kept in {output}" if output is not None else ""
+        super().__init__(
+            f"simulation failed at t = {t:.6g} (step size h = {h:.3g}): {reason}{where}"
+        )
+
+
+def default_output_times(t_end: float, per_decade: int = 10, t_first: float = 1.0) -> NDArray:
+    """``t = 0`` plus log-spaced times from ``t_first`` to ``t_end`` (``per_decade`` per decade)."""
+    if not t_end > 0:
+        raise ParameterError(f"t_end = {t_end} is out of range: t_end must be > 0")
+    t_first = min(t_first, t_end)
+    n = max(1, int(math.ceil(per_decade * math.log10(t_end / t_first) - 1e-9)))
+    return np.concatenate([[0.0], np.logspace(math.log10(t_first), math.log10(t_end), n + 1)])
+
+
+def initial_profile(params: Parameters, grid: PeriodicGrid, seed: int | None, noise: float) -> NDArray:
+    """Homogeneous state plus Gaussian noise from ``numpy.random.default_rng(seed)``.
+
+    ``phi = phi_mean + noise * xi``, xi standard normal, then the mean is removed so that
+    the spatial mean equals phi_mean exactly (to round-off).
+    """
+    rng = np.random.default_rng(seed)
+    phi = params.phi_mean + noise * rng.standard_normal(grid.N)
+    phi -= phi.mean() - params.phi_mean
+    if not (phi.min() > 0.0 and phi.max() < 1.0):
+        raise ParameterError(
+            f"noise = {noise} is too large: the initial profile leaves 0 < phi < 1 "
+            f"(min {phi.min():.3g}, max {phi.max():.3g}); reduce the noise amplitude"
+        )
+    return phi
+
+
+def _phi_range_check(b: int):
+    def check(y: NDArray) -> str | None:
+        phi = y[::b]
+        lo, hi = float(phi.min()), float(phi.max())
+        if lo <= 0.0 or hi >= 1.0:
+            return f"phi left (0, 1): min {lo:.3g}, max {hi:.3g}"
+        return None
+
+    return check
+
+
+def _attr_value(value: Any) -> Any:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return int(value)
+    return value
+
+
+class Simulation:
+    """One run of the model, with streaming output and checkpoints.
+
+    Parameters
+    ----------
+    params : Parameters
+        Model parameters.
+    L, dx : float
+        Domain length and grid spacing (``L / dx`` grid points).
+    t_end : float, optional
+        Final time (default: the last output time).
+    times : sequence of float, optional
+        Output times (default: :func:`default_output_times`).
+    seed : int, optional
+        Seed of ``numpy.random.default_rng`` for the initial noise.
+    noise : float
+        Standard deviation of the initial noise.
+    initial : array, optional
+        Explicit initial phi on the grid (overrides seed/noise). Its length must be N, its
+        values in (0, 1) and its mean phi_mean (to 1e-10).
+    rtol, atol : float
+        Integrator tolerances (local error test on phi).
+    solver : str
+        Integrator name: ``"bdf"`` (gelphase's own) or ``"ida"`` (SUNDIALS).
+    solver_options : dict, optional
+        Extra keyword arguments of the integrator.
+    field_times : "all" or sequence of float
+        Output times at which phi and sigma are stored (always including the last);
+        scalars are stored at every output time.
+    output : path, optional
+        netCDF file to write. Without it the run writes to a temporary directory and only
+        the returned dataset remains.
+    checkpoint_interval : float
+        Wall-clock seconds between checkpoints (checkpoints are taken at output times).
+    progress : bool or None
+        Show a progress bar (None: only when attached to a terminal).
+    threshold : float, optional
+        Droplet threshold for the online analysis (default phi_mean).
+    """
+
+    def __init__(
+        self,
+        params: Parameters,
+        *,
+        L: float,
+        dx: float = 0.5,
+        t_end: float | None = None,
+        times: ArrayLike | None = None,
+        seed: int | None = 0,
+        noise: float = 1e-3,
+        initial: ArrayLike | None = None,
+        rtol: float = 1e-6,
+        atol: float = 1e-8,
+        solver: str = "bdf",
+        solver_options: dict[str, Any] | None = None,
+        field_times: str | Sequence[float] = "all",
+        output: str | os.PathLike | None = None,
+        checkpoint_interval: float = 60.0,
+        progress: bool | None = None,
+        threshold: float | None = None,
+    ) -> None:
+        if not isinstance(params, Parameters):
+            raise ParameterError(f"params = {params!r} is not a gelphase.Parameters object")
+        self.params = params
+        self.grid = PeriodicGrid(L, dx)
+        self.times = self._validate_times(times, t_end)
+        self.t_end = float(self.times[-1])
+        for name, value in (("rtol", rtol), ("atol", atol)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and 0 < value < 1):
+                raise ParameterError(f"{name} = {value!r} is out of range: 0 < {name} < 1")
+        self.rtol, self.atol = float(rtol), float(atol)
+        if not (isinstance(noise, (int, float)) and math.isfinite(noise) and noise >= 0):
+            raise ParameterError(f"noise = {noise!r} is out of range: noise must be >= 0 and finite")
+        self.noise = float(noise)
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
+            raise ParameterError(f"seed = {seed!r} is not a non-negative integer")
+        self.seed = None if seed is None else int(seed)
+        self.solver = solver
+        self.integrator_class = get_integrator(solver)
+        self.solver_options = dict(solver_options or {})
+        if not (isinstance(checkpoint_interval, (int, float)) and checkpoint_interval >= 0):
+            raise ParameterError(
+                f"checkpoint_interval = {checkpoint_interval!r} is out of range: must be >= 0 seconds"
+            )
+        self.checkpoint_interval = float(checkpoint_interval)
+        self.progress = progress
+        self.threshold = params.phi_mean if threshold is None else float(threshold)
+        self.field_mask = self._validate_field_times(field_times)
+        self.disc = Discretisation(params, self.grid)
+        if initial is None:
+            self.initial = initial_profile(params, self.grid, self.seed, self.noise)
+            self.initial_kind = "random"
+        else:
+            self.initial = self._validate_initial(initial)
+            self.initial_kind = "given"
+        self.output = None if output is None else Path(output)
+
+    # ------------------------------------------------------------------ validation
+    @staticmethod
+    def _validate_times(times: ArrayLike | None, t_end: float | None) -> NDArray:
+        if t_end is not None and not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
+            raise ParameterError(f"t_end = {t_end!r} is out of range: t_end must be > 0 and finite")
+        if times is None:
+            if t_end is None:
+                raise ParameterError("t_end is required when no output times are given")
+            return default_output_times(float(t_end))
+        arr = np.asarray(times, dtype=float).ravel()
+        if arr.size == 0:
+            raise ParameterError("times is empty: give at least one output time")
+        if not np.all(np.isfinite(arr)) or arr[0] < 0:
+            raise ParameterError(f"times = {arr.tolist()} must be finite and >= 0")
+        if np.any(np.diff(arr) <= 0):
+            raise ParameterError("times must be strictly increasing")
+        if t_end is not None:
+            if arr[-1] > t_end * (1 + 1e-12):
+                raise ParameterError(f"times extend to {arr[-1]:g}, beyond t_end = {t_end:g}")
+            if arr[-1] < t_end:
+                arr = np.append(arr, t_end)
+        if arr[-1] <= 0:
+            raise ParameterError("the last output time must be > 0")
+        return arr
+
+    def _validate_field_times(self, field_times: str | Sequence[float]) -> NDArray[np.bool_]:
+        if isinstance(field_times, str):
+            if field_times != "all":
+                raise ParameterError(
+                    f"field_times = {field_times!r}: use 'all' or a list of output times"
+                )
+            return np.ones(self.times.size, bool)
+        mask = np.zeros(self.times.size, bool)
+        for t in np.asarray(field_times, dtype=float).ravel():
+            match = np.isclose(self.times, t, rtol=1e-9, atol=0.0)
+            if not match.any():
+                raise ParameterError(f"field_times contains {t:g}, which is not an output time")
+            mask |= match
+        mask[-1] = True
+        return mask
+
+    def _validate_initial(self, initial: ArrayLike) -> NDArray:
+        phi = np.array(initial, dtype=float).ravel()
+        if phi.size != self.grid.N:
+            raise ParameterError(
+                f"initial has {phi.size} values, but the grid has N = L / dx = {self.grid.N} points"
+            )
+        if not np.all(np.isfinite(phi)) or phi.min() <= 0 or phi.max() >= 1:
+            raise ParameterError(
+                f"initial is out of range: all values must satisfy 0 < phi < 1 "
+                f"(min {np.nanmin(phi):.3g}, max {np.nanmax(phi):.3g})"
+            )
+        if abs(phi.mean() - self.params.phi_mean) > 1e-10:
+            raise ParameterError(
+                f"initial has mean {phi.mean():.12g}, but phi_mean = {self.params.phi_mean:g}: "
+                "the mean network fraction is conserved and must match"
+            )
+        return phi
+
+    # ------------------------------------------------------------------ config
+    def config(self) -> dict[str, Any]:
+        """Everything needed to rebuild this run (JSON-serialisable)."""
+        return {
+            "parameters": self.params.to_dict(),
+            "grid": {"L": self.grid.L, "dx": self.grid.dx},
+            "times": self.times.tolist(),
+            "seed": self.seed,
+            "noise": self.noise,
+            "initial": self.initial.tolist() if self.initial_kind == "given" else None,
+            "rtol": self.rtol,
+            "atol": self.atol,
+            "solver": self.solver,
+            "solver_options": self.solver_options,
+            "field_mask": self.field_mask.astype(int).tolist(),
+            "checkpoint_interval": self.checkpoint_interval,
+            "threshold": self.threshold,
+            "version": __version__,
+        }
+
+    @classmethod
+    def from_config(cls, config: dict[str, Any], output: str | os.PathLike | None = None,
+                    progress: bool | None = None) -> "Simulation":
+        times = np.asarray(config["times"], dtype=float)
+        mask = np.asarray(config["field_mask"], dtype=bool)
+        return cls(
+            Parameters.from_dict(config["parameters"]),
+            L=config["grid"]["L"],
+            dx=config["grid"]["dx"],
+            times=times,
+            seed=config["seed"],
+            noise=config["noise"],
+            initial=config["initial"],
+            rtol=config["rtol"],
+            atol=config["atol"],
+            solver=config["solver"],
+            solver_options=config["solver_options"],
+            field_times=times[mask],
+            output=output,
+            checkpoint_interval=config["checkpoint_interval"],
+            progress=progress,
+            threshold=config["threshold"],
+        )
+
+    @classmethod
+    def resume(cls, output: str | os.PathLike, progress: bool | None = None) -> xr.Dataset:
+        """Continue an interrupted run writing to ``output``; returns its dataset.
+
+        With the ``bdf`` integrator the continuation is bit-identical to an uninterrupted
+        run (the full integrator state, including the Jacobian, is checkpointed). With
+        ``ida`` the integrator is restarted from the checkpointed state, so the output
+        agrees with an uninterrupted run within the tolerances.
+        """
+        run = RunDirectory(output)
+        if not run.exists():
+            if Path(output).exists():
+                return open_run(output)  # already finished
+            raise FileNotFoundError(f"no interrupted run to resume at {output} (no {run.path})")
+        sim = cls.from_config(run.config(), output=output, progress=progress)
+        return sim.run(resume=True)
+
+    # ------------------------------------------------------------------ running
+    def _attrs(self, status: str, stats: dict[str, float], message: str = "") -> dict[str, Any]:
+        attrs: dict[str, Any] = {
+            "title": "gelphase simulation",
+            "gelphase_version": __version__,
+            "status": status,
+            "error": message,
+            "L": self.grid.L,
+            "dx": self.grid.dx,
+            "N": self.grid.N,
+            "t_end": self.t_end,
+            "seed": -1 if self.seed is None else self.seed,
+            "noise": self.noise,
+            "initial": self.initial_kind,
+            "solver": self.solver,
+            "rtol": self.rtol,
+            "atol": self.atol,
+            "threshold": self.threshold,
+            "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        }
+        attrs.update({k: _attr_value(v) for k, v in self.params.to_dict().items()})
+        attrs.update({f"stats_{k}": v for k, v in stats.items()})
+        return attrs
+
+    def _diagnostics(self, y: NDArray, integ) -> tuple[dict[str, NDArray], dict[str, float]]:
+        disc = self.disc
+        phi = y[:: disc.n_fields].copy()
+        sigma = disc.stress(y)
+        count = int(analysis.droplet_count(phi, self.threshold))
+        scalars = {
+            "free_energy": disc.free_energy(phi),
+            "mass": disc.total_mass(phi),
+            "droplet_count": float(count),
+            "mean_droplet_size": float(analysis.mean_droplet_size(phi, self.grid.dx, self.threshold)),
+            "pattern_length": float(analysis.pattern_length(count, self.grid.L)),
+            "peak_wavelength": float(analysis.peak_wavelength(phi, self.grid.dx)),
+            "step_size": float(integ.step_size),
+            "steps": float(integ.stats.steps),
+        }
+        return {"phi": phi, "sigma": sigma}, scalars
+
+    def _checkpoint(self, run: RunDirectory, next_index: int, integ, y: NDArray) -> None:
+        state: dict[str, Any] = {"next_index": np.int64(next_index)}
+        if integ.exact_restart:
+            for key, value in integ.get_state().items():
+                if key == "stats":
+                    for sk, sv in value.items():
+                        state[f"stats_{sk}"] = np.float64(sv)
+                else:
+                    state[f"integrator_{key}"] = np.asarray(value)
+        else:
+            state["restart_t"] = np.float64(self.times[next_index - 1])
+            state["restart_y"] = y
+            for sk, sv in integ.stats.as_dict().items():
+                state[f"stats_{sk}"] = np.float64(sv)
+        run.write_checkpoint(state)
+
+    def _make_integrator(self, t0: float, y0: NDArray):
+        return self.integrator_class(
+            self.disc, t0, y0, rtol=self.rtol, atol=self.atol,
+            check=_phi_range_check(self.disc.n_fields), **self.solver_options,
+        )
+
+    def _restore(self, checkpoint: dict[str, Any]):
+        stats = {k[6:]: float(v) for k, v in checkpoint.items() if k.startswith("stats_")}
+        if "integrator_D" in checkpoint:
+            state = {k[11:]: v for k, v in checkpoint.items() if k.startswith("integrator_")}
+            state = {k: (v.item() if v.ndim == 0 else v) for k, v in state.items()}
+            state["stats"] = stats
+            integ = self._make_integrator(float(state["t"]), state["D"][0])
+            integ.set_state(state)
+        else:
+            integ = self._make_integrator(float(checkpoint["restart_t"]), checkpoint["restart_y"])
+            for key, value in stats.items():
+                setattr(integ.stats, key, type(getattr(integ.stats, key))(value))
+        return integ
+
+    def run(self, resume: bool = False) -> xr.Dataset:
+        """Run (or, with ``resume=True``, continue) the simulation; returns the dataset.
+
+        Raises
+        ------
+        SimulationError
+            When the integrator cannot continue; the output up to then is kept.
+        """
+        from tqdm import tqdm
+
+        tmpdir = None
+        output = self.output
+        if output is None:
+            tmpdir = tempfile.TemporaryDirectory(prefix="gelphase-")
+            output = Path(tmpdir.name) / "run.nc"
+        run = RunDirectory(output)
+        checkpoint = run.read_checkpoint() if (resume and run.exists()) else None
+        if checkpoint is None:
+            run.create(self.config())
+            start = 0
+            y = self.disc.consistent_state(self.initial)
+            integ = self._make_integrator(0.0, y)
+        else:
+            start = int(checkpoint["next_index"])
+            run.drop_rows_from(start)
+            integ = self._restore(checkpoint)
+            y = None
+
+        log_span = math.log10(self.t_end + 1.0)
+        bar = tqdm(
+            total=100, unit="%", desc="simulate", leave=False,
+            disable=True if self.progress is False else (None if self.progress is None else False),
+            bar_format="{l_bar}{bar}| {postfix} [{elapsed}<{remaining}]",
+        )
+        last_checkpoint = _time.perf_counter()
+        try:
+            for k in range(start, self.times.size):
+                t = float(self.times[k])
+                y = integ.y.copy() if t == 0.0 else integ.advance(t)
+                fields, scalars = self._diagnostics(y, integ)
+                run.write_row(k, t, fields if self.field_mask[k] else None, scalars)
+                bar.set_postfix_str(
+                    f"t={t:.3g} h={integ.step_size:.2g} droplets={int(scalars['droplet_count'])}",
+                    refresh=False,
+                )
+                bar.update(round(100 * math.log10(t + 1.0) / log_span, 1) - bar.n)
+                now = _time.perf_counter()
+                if k == self.times.size - 1 or now - last_checkpoint >= self.checkpoint_interval:
+                    self._checkpoint(run, k + 1, integ, y)
+                    last_checkpoint = now
+        except IntegrationError as exc:
+            bar.close()
+            path = assemble(run, self.grid.x, self._attrs("failed", integ.stats.as_dict(), str(exc)))
+            ds = open_run(path)
+            run.remove()
+            raise SimulationError(exc.t, exc.h, exc.reason, None if tmpdir else path, ds) from exc
+        bar.close()
+        path = assemble(run, self.grid.x, self._attrs("complete", integ.stats.as_dict()))
+        run.remove()
+        ds = open_run(path)
+        if tmpdir is not None:
+            tmpdir.cleanup()
+        return ds
+
+
+def simulate(params: Parameters, *, L: float, dx: float = 0.5, t_end: float | None = None,
+             seed: int | None = 0, noise: float = 1e-3, times: ArrayLike | None = None,
+             initial: ArrayLike | None = None, rtol: float = 1e-6, atol: float = 1e-8,
+             solver: str = "bdf", **options: Any) -> xr.Dataset:
+    """Simulate the model from a noisy homogeneous state (or ``initial``) to ``t_end``.
+
+    Returns an :class:`xarray.Dataset` with ``phi(time, x)``, ``sigma(time, x)``, the free
+    energy, the total mass and droplet statistics per output time, and the parameters,
+    seed, package version and solver statistics as attributes. Further keyword options are
+    those of :class:`Simulation` (``output``, ``field_times``, ``solver_options``,
+    ``checkpoint_interval``, ``progress``, ``threshold``).
+
+    Examples
+    --------
+    >>> from gelphase import Parameters, simulate
+    >>> ds = simulate(Parameters(phi_mean=0.4, chi=3, G=0.01, K=0.01, ell=2),
+    ...               L=100, t_end=1e3, seed=1, progress=False)
+    >>> float(ds.mass[-1] / ds.mass[0])
+    1.0
+    """
+    sim = Simulation(params, L=L, dx=dx, t_end=t_end, times=times, seed=seed, noise=noise,
+                     initial=initial, rtol=rtol, atol=atol, solver=solver, **options)
+    return sim.run()
