@@ -100,7 +100,7 @@ def _plot(params: Parameters, result: dict[str, Any], path: str) -> None:
     if scale <= 0:
         coef = st.dispersion_coefficients(params)
         scale = math.sqrt(max(float(coef.Df), 0.0) + 1.0)
-    k = np.linspace(0.0, 1.6 * scale, 801)
+    k = np.linspace(0.0, 1.3 * scale, 801)
     s = st.growth_rate(k, params)
     fig, ax = plt.subplots(figsize=(4.5, 3.2), layout="constrained")
     ax.plot(k, s, color="C0", label=f"case {result['case']}")
@@ -110,6 +110,10 @@ def _plot(params: Parameters, result: dict[str, Any], path: str) -> None:
                 label=r"$k_*$")
     if result["band"]:
         ax.axvspan(*result["band"], color="C0", alpha=0.12, lw=0, label="unstable band")
+    if result["s_max"]:
+        top = abs(result["s_max"])
+        ax.set_ylim(max(float(s.min()), -3.0 * top) * 1.05, 1.4 * top)
+    ax.set_xlim(0.0, float(k[-1]))
     ax.set_xlabel(r"wavenumber $k$")
     ax.set_ylabel(r"growth rate $s$")
     ax.set_title(
