@@ -92,6 +92,11 @@ DEFAULT_PIVOT_TOL: float = 1e3 * np.finfo(float).eps
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
 
+#: entries of the row-equilibrated front below this modulus (2**-500, about 3e-151) are
+#: flushed to zero: the spike of the periodic wrap decays exponentially along the band and
+#: would otherwise run through the (very slow) subnormal range
+_DROP = 2.0**-500
+
 # status codes returned by the factorisation kernel
 _OK, _SINGULAR, _NONFINITE, _ZERO_ROW, _OVERFLOW = 0, 1, 2, 3, 4
 
@@ -325,7 +330,8 @@ def _factor_kernel(blocks, equilibrate, tol, dense, J0, kl, kr, kc, W, F,
             minratio = ratio
         inv = 1.0 / fr[jpos, piv]
         for s in range(Fp):
-            lrow[s] = fr[jpos, s] * inv
+            lv = fr[jpos, s] * inv
+            lrow[s] = lv if abs(lv) >= _DROP else 0.0
         lrow[piv] = 0.0
         for s in range(Fp):
             L[j, s] = lrow[s]
@@ -338,12 +344,16 @@ def _factor_kernel(blocks, equilibrate, tol, dense, J0, kl, kr, kc, W, F,
             if pos == W:
                 pos = 0
             u = fr[pos, piv]
+            if abs(u) < _DROP:
+                u = 0.0
             U[j, k] = u
             if u != 0.0:
                 for s in range(Fp):
                     fr[pos, s] -= lrow[s] * u
         for t in range(kc):
             u = fr[W + t, piv]
+            if abs(u) < _DROP:
+                u = 0.0
             U[j, W + t] = u
             if u != 0.0:
                 for s in range(Fp):

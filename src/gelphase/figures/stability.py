@@ -517,7 +517,6 @@ def figure5_nonlocal_lsa(
         axB.set_ylim(*chi_range)
         axB.set_xlabel(r"elastic moduli $G = K$")
         axB.set_ylabel(r"interaction parameter $\chi$")
-        axB.legend(loc="lower right", frameon=False)
         axB.set_title(rf"$\bar\phi = {ds.attrs['phi_mean_B']:g}$", fontsize=8)
         twin = axB.twinx()
         twin.spines["right"].set_visible(True)
@@ -526,7 +525,9 @@ def figure5_nonlocal_lsa(
                         rf"$\ell={ds.attrs['ell_star']:g}$)", color="C3")
         twin.tick_params(axis="y", colors="C3")
         kmax = np.nanmax(ds["k_star"].values) if np.any(np.isfinite(ds["k_star"].values)) else 1
-        twin.set_ylim(0, 1.1 * kmax)
+        twin.set_ylim(0, 1.5 * kmax)
+        handles, labels = axB.get_legend_handles_labels()
+        twin.legend(handles, labels, loc="lower right", framealpha=0.9, edgecolor="none")
         _label_panel(axB, "B")
         fig.suptitle(rf"non-local elasticity, $\phi_0 = {ds.attrs['phi0']:g}$; "
                      + _flux_title(ds), fontsize=8)

@@ -1,0 +1,103 @@
+"""``gelphase simulate``: run one simulation from a TOML run file and/or flags."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from ..parameters import FLUX_FORMS, STRESS_LAWS
+
+__all__ = ["add_parser", "run"]
+
+# flag -> (table, key)
+_OVERRIDES = {
+    "phi_mean": ("parameters", "phi_mean"),
+    "chi": ("parameters", "chi"),
+    "G": ("parameters", "G"),
+    "K": ("parameters", "K"),
+    "ell": ("parameters", "ell"),
+    "phi0": ("parameters", "phi0"),
+    "flux": ("parameters", "flux"),
+    "stress": ("parameters", "stress"),
+    "L": ("grid", "L"),
+    "dx": ("grid", "dx"),
+    "t_end": ("time", "t_end"),
+    "per_decade": ("time", "per_decade"),
+    "seed": ("initial", "seed"),
+    "noise": ("initial", "noise"),
+    "solver": ("solver", "name"),
+    "rtol": ("solver", "rtol"),
+    "atol": ("solver", "atol"),
+    "checkpoint_interval": ("solver", "checkpoint_interval"),
+}
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "simulate",
+        help="run one simulation",
+        description=(
+            "Simulate the model from a noisy homogeneous state. Settings come from a TOML run "
+            "file (tables [parameters], [grid], [time], [initial], [solver]); flags override "
+            "it. Output is a netCDF file; an interrupted run continues with --resume."
+        ),
+    )
+    p.add_argument("config", nargs="?", help="TOML run file (optional if flags give everything)")
+    p.add_argument("-o", "--output", required=True, help="netCDF output file")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted run writing to -o")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    g = p.add_argument_group("overrides")
+    g.add_argument("--phi-mean", dest="phi_mean", type=float)
+    g.add_argument("--chi", type=float)
+    g.add_argument("--G", dest="G", type=float)
+    g.add_argument("--K", dest="K", type=float)
+    g.add_argument("--ell", type=float)
+    g.add_argument("--phi0", type=float)
+    g.add_argument("--flux", choices=FLUX_FORMS)
+    g.add_argument("--stress", choices=STRESS_LAWS)
+    g.add_argument("--L", dest="L", type=float)
+    g.add_argument("--dx", type=float)
+    g.add_argument("--t-end", dest="t_end", type=float)
+    g.add_argument("--per-decade", dest="per_decade", type=int)
+    g.add_argument("--seed", type=int)
+    g.add_argument("--noise", type=float)
+    g.add_argument("--solver", choices=("bdf", "ida"))
+    g.add_argument("--rtol", type=float)
+    g.add_argument("--atol", type=float)
+    g.add_argument("--checkpoint-interval", dest="checkpoint_interval", type=float)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..config import load_run_config, parse_run_config
+    from ..simulation import Simulation, SimulationError
+
+    progress = False if args.quiet else None
+    if args.resume:
+        try:
+            ds = Simulation.resume(args.output, progress=progress)
+        except FileNotFoundError as exc:
+            print(f"gelphase simulate: error: {exc}", file=sys.stderr)
+            return 2
+    else:
+        overrides: dict[str, dict[str, Any]] = {}
+        for flag, (table, key) in _OVERRIDES.items():
+            value = getattr(args, flag)
+            if value is not None:
+                overrides.setdefault(table, {})[key] = value
+        if args.config is None:
+            cfg = parse_run_config({}, overrides, source="command line")
+        else:
+            cfg = load_run_config(args.config, overrides)
+        sim = Simulation(cfg.params, output=args.output, progress=progress, **cfg.simulation_kwargs())
+        try:
+            ds = sim.run()
+        except SimulationError as exc:
+            print(f"gelphase simulate: {exc}", file=sys.stderr)
+            return 1
+    if not args.quiet:
+        from .show import summary
+
+        print(summary(ds, args.output))
+    return 0

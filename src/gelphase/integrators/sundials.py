@@ -1,0 +1,638 @@
+"""SUNDIALS IDA backend (through scikit-sundae).
+
+:class:`IDAIntegrator` solves the residual form of the semi-explicit index-1 DAE,
+
+.. math::
+
+    F(t, y, y') = M y' - f(y) = 0, \\qquad
+    \\frac{\\partial F}{\\partial y} + c_j \\frac{\\partial F}{\\partial y'} = c_j M - \\frac{\\partial f}{\\partial y},
+
+with the variable-order variable-step BDF method of SUNDIALS IDA, the analytic Jacobian of
+:meth:`~gelphase.discretisation.Discretisation.jacobian` and the sparse direct solver
+SuperLU_MT on its exact sparsity pattern.
+
+Linear solver
+-------------
+The iteration matrix ``c_j M - df/dy`` is cyclic block-banded (block half-bandwidth 2, with
+periodic corner blocks). scikit-sundae offers dense, band (SUNDIALS or LAPACK), sparse
+(SuperLU_MT) and matrix-free Krylov solvers. Only the sparse solver can take the analytic
+Jacobian at large N: the band and dense solvers hand a user Jacobian a dense ``(n, n)``
+template (115 GB at N = 40,000 with three fields), and covering the periodic corners with a
+band in the natural ordering makes it dense anyway. The sparse pattern is the structural
+pattern of the analytic Jacobian (23 entries per grid point for three fields instead of the
+45 of full blocks); SuperLU_MT orders it with COLAMD and factorises it with partial
+pivoting. ``docs/numerics.md`` lists the timings measured for the alternatives.
+
+Error test and admissibility
+----------------------------
+The phi unknowns are the differential components (``IDASetId``); when the IDA memory can be
+reached (see below) the algebraic fields are excluded from the local error test
+(``IDASetSuppressAlg``), as in gelphase's own BDF integrator; they still enter the Newton
+convergence test with the same ``rtol``/``atol``. ``phi > 0`` is an IDA inequality constraint,
+so a step whose corrected phi is not positive is retried with a smaller step. scikit-sundae
+1.2 ignores the return value of the residual function (a positive "recoverable" return cannot
+be passed on), so a residual evaluated at a phi outside (0, 1) is filled with NaN instead:
+the Newton iteration cannot converge, and IDA retries the step with a smaller step size. The
+``check(y)`` callback runs on every accepted step; when it rejects a state, IDA is restarted
+from the last accepted state with a quarter of the step size.
+
+Counters
+--------
+scikit-sundae exposes only the residual and Jacobian counts of IDA. On CPython/Linux with a
+scikit-sundae release whose solver object has been verified (1.2.x), the integrator reads
+the IDA memory pointer of the scikit-sundae solver and calls the SUNDIALS library that
+scikit-sundae loaded for the remaining counters (steps, error test and nonlinear failures,
+Newton iterations, linear setups), the step size, ``IDASetSuppressAlg`` and an error handler
+that captures IDA's messages. Elsewhere it counts steps, residual and Jacobian calls itself,
+includes the algebraic fields in the error test and leaves the failure counters at zero.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import sys
+import time
+import warnings
+from collections.abc import Callable
+from typing import Any, ClassVar
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+try:
+    import sksundae
+    from sksundae.ida import IDA as _SksundaeIDA
+except ImportError as exc:  # pragma: no cover - depends on the installation
+    raise ImportError(
+        "the SUNDIALS IDA integrator ('ida') needs scikit-sundae: install the 'sundials' "
+        "extra: pip install gelphase[sundials]"
+    ) from exc
+
+from ..discretisation import BLOCK_HALF_BANDWIDTH, Discretisation
+from .base import IntegrationError, Integrator, IntegratorStats, StateCheck
+
+__all__ = ["IDAIntegrator", "jacobian_pattern"]
+
+#: IDA return flags for a successful one-step call (success, tstop reached)
+_IDA_SUCCESS, _IDA_TSTOP_RETURN = 0, 1
+
+
+# --------------------------------------------------------------------------- sparsity
+def jacobian_pattern(disc: Discretisation, samples: int = 2, seed: int = 0) -> sp.csc_matrix:
+    """Structural sparsity pattern of ``c M - df/dy`` (0/1 entries, CSC, sorted indices).
+
+    The pattern is the union of the non-zeros of the analytic Jacobian at ``samples`` random
+    admissible states (phi uniform in (0.2, 0.8), auxiliary fields uniform in (0.5, 2)) and
+    the diagonal. An entry that vanishes identically for the given parameters (for example
+    the stress couplings when ``G = K = 0``) is left out; an entry that is non-zero for some
+    state is non-zero at a random state with probability one.
+
+    Parameters
+    ----------
+    disc : Discretisation
+        The semi-discrete model.
+    samples : int
+        Number of random states.
+    seed : int
+        Seed of the random states (the pattern is reproducible).
+
+    Returns
+    -------
+    scipy.sparse.csc_matrix
+        Pattern of shape ``(disc.size, disc.size)``.
+    """
+    rng = np.random.default_rng(seed)
+    n_pts, b = disc.n_points, disc.n_fields
+    pattern = sp.identity(disc.size, format="csr")
+    for _ in range(samples):
+        phi = rng.uniform(0.2, 0.8, n_pts)
+        aux = [rng.uniform(0.5, 2.0, n_pts) for _ in range(b - 1)]
+        jac = disc.jacobian_sparse(disc.pack(phi, *aux))
+        jac.eliminate_zeros()
+        jac.data[:] = 1.0
+        pattern = pattern + jac
+    pattern = pattern.tocsc()
+    pattern.data[:] = 1.0
+    pattern.sort_indices()
+    return pattern
+
+
+class _CSCGather:
+    """Map the block storage of ``df/dy`` onto the CSC entries of a sparsity pattern."""
+
+    def __init__(self, disc: Discretisation, pattern: sp.csc_matrix):
+        n_pts, b = disc.n_points, disc.n_fields
+        width = 2 * BLOCK_HALF_BANDWIDTH + 1
+        rows = pattern.indices.astype(np.intp)
+        cols = np.repeat(np.arange(pattern.shape[1], dtype=np.intp), np.diff(pattern.indptr))
+        point, r = np.divmod(rows, b)
+        col_point, q = np.divmod(cols, b)
+        offset = (col_point - point + BLOCK_HALF_BANDWIDTH) % n_pts
+        if offset.max(initial=0) >= width:  # pragma: no cover - guaranteed by the kernel
+            raise RuntimeError("the Jacobian pattern is wider than the block band")
+        #: index into blocks.ravel() of every CSC entry
+        self.source = (((point * width + offset) * b + r) * b + q).astype(np.intp)
+        diagonal = rows == cols
+        #: CSC positions of the diagonal of the phi rows (where c M enters)
+        self.mass_diagonal = np.flatnonzero(diagonal & (r == 0))
+        #: CSC positions of the whole diagonal
+        self.diagonal = np.flatnonzero(diagonal)
+        self.blocks = np.empty((n_pts, width, b, b))
+        self._flat = self.blocks.reshape(-1)
+
+    def fill(self, disc: Discretisation, y: NDArray, cj: float, out: NDArray) -> None:
+        """Write ``cj M - df/dy`` at ``y`` into ``out`` (CSC data order)."""
+        disc.jacobian(y, out=self.blocks)
+        np.take(self._flat, self.source, out=out)
+        np.negative(out, out=out)
+        out[self.mass_diagonal] += cj
+
+
+# --------------------------------------------------------------------------- IDA memory
+class _IDAMemory:
+    """Direct calls into the IDA memory of a scikit-sundae solver (counters and options).
+
+    scikit-sundae keeps the ``IDAMem`` pointer and the ``SUNContext`` as the first two C
+    attributes of its solver object. Access is attempted only for a verified scikit-sundae
+    release on CPython/Linux, only through the SUNDIALS library mapped into this process,
+    and only after checking that the first field of the IDA memory is that context.
+    """
+
+    #: scikit-sundae releases whose object layout has been verified
+    VERIFIED_RELEASES: ClassVar[tuple[str, ...]] = ("1.2",)
+    _libs: ClassVar[tuple[Any, Any] | None] = None
+    _handler_type = ctypes.CFUNCTYPE(
+        None,
+        ctypes.c_int,
+        ctypes.c_char_p,
+        ctypes.c_char_p,
+        ctypes.c_char_p,
+        ctypes.c_int,
+        ctypes.c_void_p,
+        ctypes.c_void_p,
+    )
+
+    def __init__(self, mem: int, ctx: int, ida: Any, core: Any):
+        self.mem = ctypes.c_void_p(mem)
+        self.ctx = ctypes.c_void_p(ctx)
+        self._ida = ida
+        self._core = core
+        self.messages: list[str] = []
+        self._handler = None
+
+    # ------------------------------------------------------------- discovery
+    @classmethod
+    def _load_libraries(cls) -> tuple[Any, Any] | None:
+        if cls._libs is not None:
+            return cls._libs
+        paths: dict[str, str] = {}
+        try:
+            with open("/proc/self/maps", encoding="utf-8") as maps:
+                for line in maps:
+                    path = line.split()[-1] if len(line.split()) >= 6 else ""
+                    for key in ("libsundials_ida", "libsundials_core"):
+                        if key in path.rsplit("/", 1)[-1]:
+                            paths.setdefault(key, path)
+        except OSError:
+            return None
+        if len(paths) != 2:
+            return None
+        ida = ctypes.CDLL(paths["libsundials_ida"])
+        core = ctypes.CDLL(paths["libsundials_core"])
+        vp, pl, pd = ctypes.c_void_p, ctypes.POINTER(ctypes.c_long), ctypes.POINTER(ctypes.c_double)
+        for name in (
+            "IDAGetNumSteps",
+            "IDAGetNumResEvals",
+            "IDAGetNumLinSolvSetups",
+            "IDAGetNumErrTestFails",
+            "IDAGetNumNonlinSolvIters",
+            "IDAGetNumNonlinSolvConvFails",
+            "IDAGetNumStepSolveFails",
+            "IDAGetNumJacEvals",
+            "IDAGetNumConstraintFails",
+        ):
+            getattr(ida, name).argtypes = [vp, pl]
+            getattr(ida, name).restype = ctypes.c_int
+        for name in ("IDAGetLastStep", "IDAGetCurrentStep", "IDAGetCurrentTime"):
+            getattr(ida, name).argtypes = [vp, pd]
+            getattr(ida, name).restype = ctypes.c_int
+        ida.IDASetSuppressAlg.argtypes = [vp, ctypes.c_int]
+        ida.IDASetSuppressAlg.restype = ctypes.c_int
+        core.SUNContext_ClearErrHandlers.argtypes = [vp]
+        core.SUNContext_ClearErrHandlers.restype = ctypes.c_int
+        core.SUNContext_PushErrHandler.argtypes = [vp, cls._handler_type, vp]
+        core.SUNContext_PushErrHandler.restype = ctypes.c_int
+        cls._libs = (ida, core)
+        return cls._libs
+
+    @classmethod
+    def attach(cls, solver: _SksundaeIDA) -> _IDAMemory | None:
+        """The IDA memory of an initialised scikit-sundae solver, or None if unreachable."""
+        release = ".".join(getattr(sksundae, "__version__", "").split(".")[:2])
+        if (
+            release not in cls.VERIFIED_RELEASES
+            or sys.implementation.name != "cpython"
+            or not sys.platform.startswith("linux")
+            or ctypes.sizeof(ctypes.c_void_p) != 8
+        ):
+            return None
+        inner = getattr(solver, "_IDA__IDA", None)
+        if inner is None or type(inner).__basicsize__ < 5 * 8:
+            return None
+        libs = cls._load_libraries()
+        if libs is None:
+            return None
+        # PyObject_HEAD (refcount, type), the Cython vtable, then ``mem`` and ``ctx``
+        base = id(inner) + 3 * 8
+        mem = ctypes.c_void_p.from_address(base).value
+        ctx = ctypes.c_void_p.from_address(base + 8).value
+        if not mem or not ctx or mem % 8 or ctx % 8:
+            return None
+        if ctypes.c_void_p.from_address(mem).value != ctx:  # IDAMemRec starts with its context
+            return None
+        return cls(mem, ctx, *libs)
+
+    # ------------------------------------------------------------- calls
+    def _long(self, name: str) -> int:
+        value = ctypes.c_long(0)
+        if getattr(self._ida, name)(self.mem, ctypes.byref(value)) < 0:
+            return 0
+        return int(value.value)
+
+    def _real(self, name: str) -> float:
+        value = ctypes.c_double(0.0)
+        if getattr(self._ida, name)(self.mem, ctypes.byref(value)) < 0:
+            return math.nan
+        return float(value.value)
+
+    def counters(self) -> dict[str, int]:
+        """IDA's cumulative counters since the last (re)initialisation."""
+        return {
+            "steps": self._long("IDAGetNumSteps"),
+            "residuals": self._long("IDAGetNumResEvals"),
+            "setups": self._long("IDAGetNumLinSolvSetups"),
+            "error_test_failures": self._long("IDAGetNumErrTestFails"),
+            "newton_iterations": self._long("IDAGetNumNonlinSolvIters"),
+            "newton_failures": self._long("IDAGetNumNonlinSolvConvFails"),
+            "step_solve_failures": self._long("IDAGetNumStepSolveFails"),
+            "jacobians": self._long("IDAGetNumJacEvals"),
+            "constraint_failures": self._long("IDAGetNumConstraintFails"),
+        }
+
+    def last_step(self) -> float:
+        return self._real("IDAGetLastStep")
+
+    def current_step(self) -> float:
+        return self._real("IDAGetCurrentStep")
+
+    def suppress_algebraic(self) -> bool:
+        return self._ida.IDASetSuppressAlg(self.mem, 1) == 0
+
+    def capture_errors(self) -> None:
+        """Replace scikit-sundae's printing error handler by one that stores the messages."""
+
+        def handler(line, func, file, msg, code, user_data, ctx):  # noqa: ARG001
+            text = (msg or b"").decode("utf-8", "replace").replace(", ,", ",").strip()
+            self.messages.append(f"{(func or b'').decode('utf-8', 'replace')}: {text}")
+
+        self._handler = self._handler_type(handler)  # keep the C callback alive
+        if self._core.SUNContext_ClearErrHandlers(self.ctx) == 0:
+            self._core.SUNContext_PushErrHandler(self.ctx, self._handler, None)
+
+
+# --------------------------------------------------------------------------- integrator
+class IDAIntegrator(Integrator):
+    """SUNDIALS IDA (variable-order BDF, Newton with sparse direct solves) for ``M y' = f(y)``.
+
+    Parameters
+    ----------
+    disc : Discretisation
+        The semi-discrete model.
+    t0 : float
+        Initial time.
+    y0 : ndarray
+        Consistent initial state (:meth:`Discretisation.consistent_state`); ``y'(t0)`` is
+        taken as ``f_phi(y0)`` on the phi rows and 0 on the algebraic rows.
+    rtol, atol : float
+        Relative and absolute tolerances (scalar ``atol`` for all unknowns). The local error
+        test runs over phi only where ``IDASetSuppressAlg`` is reachable (see the module
+        notes) and over all unknowns otherwise.
+    max_step : float
+        Largest step size (``inf``: unbounded).
+    first_step : float, optional
+        Initial step size (default: IDA's estimate).
+    check : callable, optional
+        ``check(y) -> None | str``, run on every accepted step. A rejected state makes IDA
+        restart from the last accepted state with a quarter of the step size, at most
+        ``max_check_failures`` times in a row.
+    max_steps : int
+        Largest number of internal steps in one :meth:`advance` call.
+    max_order : int
+        Largest BDF order, 1 to 5.
+    nthreads : int
+        Threads of SuperLU_MT (1 is fastest for these banded matrices).
+    suppress_alg : bool
+        Exclude the algebraic fields from the local error test when possible.
+    max_check_failures : int
+        Consecutive rejections by ``check`` before :class:`IntegrationError` is raised.
+
+    Raises
+    ------
+    ValueError
+        If ``y0`` has the wrong size or its phi is not in (0, 1).
+
+    Notes
+    -----
+    The integrator cannot be checkpointed exactly (:attr:`exact_restart` is False): resuming
+    restarts IDA from the saved state at order 1, which agrees with an uninterrupted run within
+    the tolerances but not bit for bit.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from gelphase import Parameters
+    >>> from gelphase.grid import PeriodicGrid
+    >>> from gelphase.discretisation import Discretisation
+    >>> disc = Discretisation(Parameters(phi_mean=0.4, chi=3, G=0.01, K=0.01, ell=2),
+    ...                       PeriodicGrid(L=50, dx=0.5))
+    >>> phi = 0.4 + 1e-3 * np.cos(2 * np.pi * disc.grid.x / 50)
+    >>> ida = IDAIntegrator(disc, 0.0, disc.consistent_state(phi), rtol=1e-8, atol=1e-10)
+    >>> y = ida.advance(10.0)
+    >>> ida.t
+    10.0
+    """
+
+    name: ClassVar[str] = "ida"
+
+    def __init__(
+        self,
+        disc: Discretisation,
+        t0: float,
+        y0: NDArray[np.float64],
+        *,
+        rtol: float = 1e-6,
+        atol: float = 1e-8,
+        max_step: float = np.inf,
+        first_step: float | None = None,
+        check: StateCheck | None = None,
+        max_steps: int = 100_000,
+        max_order: int = 5,
+        nthreads: int = 1,
+        suppress_alg: bool = True,
+        max_check_failures: int = 10,
+    ) -> None:
+        super().__init__(
+            disc, t0, y0, rtol=rtol, atol=atol, max_step=max_step, first_step=first_step, check=check
+        )
+        if self.y.shape != (disc.size,):
+            raise ValueError(f"y0 has shape {self.y.shape}, expected ({disc.size},)")
+        b = disc.n_fields
+        phi = self.y[::b]
+        if not (np.all(phi > 0.0) and np.all(phi < 1.0)):
+            raise ValueError("y0 is inadmissible: phi must lie in (0, 1) everywhere")
+        if not (self.max_step > 0.0):
+            raise ValueError(f"max_step = {self.max_step} must be > 0")
+        if first_step is not None and not (first_step > 0.0):
+            raise ValueError(f"first_step = {first_step} must be > 0")
+        self.max_steps = int(max_steps)
+        self.max_order = int(max_order)
+        self.nthreads = int(nthreads)
+        self.suppress_alg = bool(suppress_alg)
+        self.max_check_failures = int(max_check_failures)
+
+        self._b = b
+        self._pattern = jacobian_pattern(disc)
+        self._gather = _CSCGather(disc, self._pattern)
+        self._phi_index = np.arange(0, disc.size, b)
+        self._algebraic = [int(i) for i in np.flatnonzero(~disc.differential)]
+        self.yp = np.zeros(disc.size)
+        self.yp[::b] = disc.rhs(self.y)[::b]
+
+        # work counted here (the fallback when the IDA memory is unreachable)
+        self._own = {"residuals": 0, "jacobians": 0, "steps": 0}
+        self._attempt_time = math.nan
+        self._attempts = 0
+        self._base = IntegratorStats()  # counters of finished IDA runs (before restarts)
+        self._h_last = 0.0
+        self._native: _IDAMemory | None = None
+        self._solver: _SksundaeIDA | None = None
+        self._start(self.t, self.y, self.yp, first_step)
+
+    # ------------------------------------------------------------- IDA callbacks
+    def _residual(self, t: float, y: NDArray, yp: NDArray, res: NDArray) -> None:
+        """``res = M yp - f(y)``; NaN when phi leaves (0, 1), which fails the Newton step."""
+        self._own["residuals"] += 1
+        if t != self._attempt_time:
+            self._attempt_time = t
+            self._attempts += 1
+        phi = y[:: self._b]
+        if not (phi.min() > 0.0 and phi.max() < 1.0):
+            res.fill(np.nan)
+            return
+        self.disc.rhs(y, out=res)
+        np.negative(res, out=res)
+        res[:: self._b] += yp[:: self._b]
+
+    def _jacobian(
+        self, t: float, y: NDArray, yp: NDArray, res: NDArray, cj: float, jj: NDArray
+    ) -> None:
+        """``cj M - df/dy`` in the CSC order of the sparsity pattern."""
+        self._own["jacobians"] += 1
+        phi = y[:: self._b]
+        if not (phi.min() > 0.0 and phi.max() < 1.0):
+            # the residual is NaN there anyway: factorise the identity, not garbage
+            jj.fill(0.0)
+            jj[self._gather.diagonal] = 1.0
+            return
+        self._gather.fill(self.disc, y, cj, jj)
+
+    # ------------------------------------------------------------- set-up
+    def _options(self, first_step: float | None) -> dict[str, Any]:
+        return {
+            "rtol": self.rtol,
+            "atol": self.atol,
+            "algebraic_idx": self._algebraic or None,
+            "linsolver": "sparse",
+            "sparsity": self._pattern,
+            "jacfn": self._jacobian,
+            "nthreads": self.nthreads,
+            "first_step": float(first_step or 0.0),
+            "max_step": 0.0 if math.isinf(self.max_step) else self.max_step,
+            "max_order": self.max_order,
+            "max_num_steps": 500,  # per one-step call: never reached
+            "constraints_idx": [int(i) for i in self._phi_index],
+            "constraints_type": [2] * len(self._phi_index),  # phi > 0
+        }
+
+    def _start(self, t: float, y: NDArray, yp: NDArray, first_step: float | None) -> None:
+        """(Re)create the IDA solver at ``(t, y, yp)``."""
+        if self._solver is not None:
+            self._absorb_counters()
+        with warnings.catch_warnings():
+            # sparsity + jacfn: scikit-sundae warns that its own sparse DQ Jacobian is unused
+            warnings.filterwarnings("ignore", message=".*Custom sparse Jacobian approximation.*")
+            solver = _SksundaeIDA(self._residual, **self._options(first_step))
+        result = solver.init_step(float(t), y, yp)
+        if not result.success:  # pragma: no cover - init only checks sizes
+            raise IntegrationError(t, 0.0, f"IDA initialisation failed: {result.message}")
+        self._solver = solver
+        self._own = {"residuals": 0, "jacobians": 0, "steps": 0}
+        self._attempts = 0
+        self._attempt_time = math.nan
+        self._native = _IDAMemory.attach(solver)
+        if self._native is not None:
+            self._native.capture_errors()
+            if self.suppress_alg and self._algebraic and not self._native.suppress_algebraic():
+                self._native = None
+        if self._native is None and self.suppress_alg and self._algebraic:
+            warnings.warn(
+                "IDASetSuppressAlg is not reachable with this scikit-sundae: the algebraic "
+                "fields take part in IDA's error test",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+
+    def _counters(self) -> dict[str, int]:
+        """Counters of the current IDA run."""
+        if self._native is not None:
+            return self._native.counters()
+        steps = self._own["steps"]
+        return {
+            "steps": steps,
+            "residuals": self._own["residuals"],
+            "setups": self._own["jacobians"],
+            "error_test_failures": 0,
+            "newton_iterations": self._own["residuals"],
+            "newton_failures": 0,
+            "step_solve_failures": max(self._attempts - steps, 0),
+            "jacobians": self._own["jacobians"],
+            "constraint_failures": 0,
+        }
+
+    def _absorb_counters(self) -> None:
+        """Add the counters of the current IDA run to the base (before a restart)."""
+        self._base = self._merged(self._base)
+
+    def _merged(self, base: IntegratorStats) -> IntegratorStats:
+        c = self._counters()
+        native = self._native is not None
+        etf, nsf = c["error_test_failures"], c["step_solve_failures"]
+        return IntegratorStats(
+            steps=base.steps + c["steps"],
+            failed_steps=base.failed_steps + (etf + nsf if native else nsf),
+            error_test_failures=base.error_test_failures + etf,
+            newton_failures=base.newton_failures + c["newton_failures"],
+            newton_iterations=base.newton_iterations + c["newton_iterations"],
+            jacobians=base.jacobians + c["jacobians"],
+            factorizations=base.factorizations + c["setups"],
+            rhs_calls=base.rhs_calls + c["residuals"],
+            wall_time=base.wall_time,
+        )
+
+    def _update_stats(self) -> None:
+        wall = self.stats.wall_time
+        self.stats = self._merged(self._base)
+        self.stats.wall_time = wall
+
+    # ------------------------------------------------------------- public API
+    @property
+    def step_size(self) -> float:
+        """Size of the last accepted step (the initial step before the first one)."""
+        if self._h_last > 0.0:
+            return self._h_last
+        return float(self.first_step or 0.0)
+
+    @property
+    def native_counters(self) -> bool:
+        """True when the counters and options come from the IDA memory itself."""
+        return self._native is not None
+
+    def _failure(self, t: float, result: Any) -> IntegrationError:
+        h = self._h_last
+        reason = f"IDA flag {result.status}: {result.message}"
+        if self._native is not None:
+            h_cur = self._native.current_step()
+            if math.isfinite(h_cur) and h_cur != 0.0:
+                h = h_cur
+            if self._native.messages:
+                reason += f" ({self._native.messages[-1]})"
+            self._native.messages.clear()
+        return IntegrationError(t, h, reason)
+
+    def advance(self, t_out: float) -> NDArray[np.float64]:
+        """Integrate to ``t_out`` and return the state there (IDA stops exactly at t_out).
+
+        Parameters
+        ----------
+        t_out : float
+            Output time, ``>=`` the current time :attr:`t`.
+
+        Returns
+        -------
+        ndarray
+            The state at ``t_out`` (a copy).
+
+        Raises
+        ------
+        IntegrationError
+            If IDA fails (error test or Newton failures at the minimum step, too many steps,
+            constraint failures) or ``check`` keeps rejecting states; carries the time of the
+            last accepted step, the step size and IDA's message.
+        """
+        t_out = float(t_out)
+        if t_out < self.t:
+            raise ValueError(f"t_out = {t_out:g} is before the current time t = {self.t:g}")
+        if t_out == self.t:
+            return self.y.copy()
+        start = time.perf_counter()
+        try:
+            self._run(t_out)
+        finally:
+            self._update_stats()
+            self.stats.wall_time += time.perf_counter() - start
+        return self.y.copy()
+
+    def _run(self, t_out: float) -> None:
+        solver = self._solver
+        assert solver is not None
+        t_prev, y_prev, yp_prev = self.t, self.y, self.yp
+        rejections = 0
+        steps = 0
+        while True:
+            if steps >= self.max_steps:
+                raise IntegrationError(
+                    t_prev, self._h_last, f"maximum number of steps ({self.max_steps}) reached before t = {t_out:g}"
+                )
+            result = solver.step(t_out, method="onestep", tstop=t_out)
+            if result.status not in (_IDA_SUCCESS, _IDA_TSTOP_RETURN):
+                self.t, self.y, self.yp = t_prev, y_prev, yp_prev
+                raise self._failure(t_prev, result)
+            steps += 1
+            self._own["steps"] += 1
+            t_new = float(result.t)
+            y_new = np.asarray(result.y, dtype=float).reshape(-1)
+            yp_new = np.asarray(result.yp, dtype=float).reshape(-1)
+            if result.status == _IDA_SUCCESS:
+                h = self._native.last_step() if self._native is not None else t_new - t_prev
+                if math.isfinite(h) and h > 0.0:
+                    self._h_last = h
+            message = self.check(y_new) if self.check is not None else None
+            if message is not None:
+                rejections += 1
+                if rejections > self.max_check_failures:
+                    self.t, self.y, self.yp = t_prev, y_prev, yp_prev
+                    raise IntegrationError(t_prev, self._h_last, f"state check failed: {message}")
+                self._base.failed_steps += 1
+                self._base.steps -= 1  # the rejected step was accepted by IDA
+                self._h_last *= 0.25
+                self._start(t_prev, y_prev, yp_prev, self._h_last)
+                solver = self._solver
+                assert solver is not None
+                continue
+            rejections = 0
+            t_prev, y_prev, yp_prev = t_new, y_new, yp_new
+            if result.status == _IDA_TSTOP_RETURN or t_new >= t_out:
+                break
+        self.t, self.y, self.yp = t_out, y_prev, yp_prev
