@@ -24,10 +24,14 @@ def random_parameters(rng: np.random.Generator, flux: str, stress: str, n: int) 
         K = rng.choice([G, 10 ** rng.uniform(-3.5, -0.5)])
         ell = rng.choice([0.0, rng.uniform(0.2, 8.0)])
         p = Parameters(pb, 2.0, G, K, ell, phi0, flux, stress)
-        lo, hi = st.chi_local_maximum(p), st.chi_spinodal_macroscopic(p)
-        if hi - lo < 1e-9:
-            lo = hi - 0.5
-        chi = lo + rng.uniform(-0.4, 1.4) * (hi - lo)
+        lm, pat, mac = (float(f(p)) for f in (st.chi_local_maximum, st.chi_spinodal_patterned,
+                                              st.chi_spinodal_macroscopic))
+        width = mac - lm + 0.1
+        # one of the (up to) four case regions, chosen at random, then chi inside it
+        regions = [(lm - width, lm), (lm, pat), (pat, mac), (mac, mac + width)]
+        regions = [r for r in regions if r[1] - r[0] > 1e-4]
+        lo, hi = regions[rng.integers(len(regions))]
+        chi = lo + rng.uniform(0.02, 0.98) * (hi - lo)
         out.append(p.replace(chi=float(chi)))
     return out
 
@@ -123,7 +127,7 @@ def test_spinodals_against_brute_force(flux, stress):
         assert chi_lm <= chi_pat + 1e-12 <= chi_mac + 2e-12
         ref = brute_force(p.replace(chi=chi_pat))
         assert abs(ref["h_max"]) < 1e-9 * (1 + abs(chi_pat))
-        assert float(reduced(p.replace(chi=chi_mac), 1e-12)) == pytest.approx(0.0, abs=1e-9)
+        assert float(reduced(p.replace(chi=chi_mac), 1e-16)) == pytest.approx(0.0, abs=1e-11)
         d = 1e-6
         assert st.instability_case(p.replace(chi=chi_mac + d)) == 1
         patterned = bool(st.has_patterned_spinodal(p))
@@ -351,7 +355,7 @@ def test_broadcasting_equals_loop(stress):
     chi_mac = st.chi_spinodal_macroscopic(kw)
     chi_pat = st.chi_spinodal_patterned(kw)
     assert case.shape == k_star.shape == k1.shape == (4, 5, 3)
-    assert chi_pat.shape == (4, 5, 3)  # chi broadcast although unused
+    assert chi_pat.shape == chi_mac.shape == (4, 1, 3)  # chi is ignored by the spinodals
     assert len(set(case.ravel())) >= 3
     for idx in np.ndindex(4, 5, 3):
         i, j, m = idx
@@ -363,8 +367,8 @@ def test_broadcasting_equals_loop(stress):
         assert sm == pytest.approx(s_max[idx], rel=1e-12, abs=1e-300)
         a, b = st.unstable_band(p)
         np.testing.assert_allclose([a, b], [k1[idx], k2[idx]], rtol=1e-12)
-        assert st.chi_spinodal_macroscopic(p) == pytest.approx(chi_mac[idx], rel=1e-14)
-        assert st.chi_spinodal_patterned(p) == pytest.approx(chi_pat[idx], rel=1e-14)
+        assert st.chi_spinodal_macroscopic(p) == pytest.approx(chi_mac[i, 0, m], rel=1e-14)
+        assert st.chi_spinodal_patterned(p) == pytest.approx(chi_pat[i, 0, m], rel=1e-14)
 
 
 def test_scalar_and_array_returns():

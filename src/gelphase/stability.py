@@ -699,12 +699,13 @@ def _chi_from_offsets(params: ParamsLike, kwargs: Mapping[str, Any], which: str)
     fh = _fh_curvature(v["phi_mean"])
     c1, c2, a2, fh = np.broadcast_arrays(c1, c2, a2, fh)
     shape = c1.shape
+    macro = 0.5 * (fh + c1 + c2)
     if which == "macro":
-        return _scalarise(np.asarray(0.5 * (fh + c1 + c2)))
+        return _scalarise(np.asarray(macro))
     patterned, _, m, _, m_q = _maxima(c1, c2, a2)
     offset = m if which == "patterned" else m_q
-    offset = np.where(patterned, offset, -(c1.ravel() + c2.ravel()))
-    return _scalarise((0.5 * (fh.ravel() - offset)).reshape(shape))
+    chi = np.where(patterned, 0.5 * (fh.ravel() - offset), macro.ravel())
+    return _scalarise(chi.reshape(shape))
 
 
 def chi_spinodal_macroscopic(params: ParamsLike = None, **kwargs: Any) -> NDArray:
@@ -718,7 +719,8 @@ def chi_spinodal_macroscopic(params: ParamsLike = None, **kwargs: Any) -> NDArra
     Parameters
     ----------
     params : Parameters or mapping, optional
-        Model parameters (``phi_mean`` required, ``chi`` ignored); see the module docstring.
+        Model parameters (``phi_mean`` required); see the module docstring. ``chi`` is ignored
+        and does not enter the shape of the result.
     **kwargs
         Parameter values (arrays allowed) overriding those in ``params``.
 
@@ -743,7 +745,8 @@ def chi_spinodal_patterned(params: ParamsLike = None, **kwargs: Any) -> NDArray:
     Parameters
     ----------
     params : Parameters or mapping, optional
-        Model parameters (``phi_mean`` required, ``chi`` ignored); see the module docstring.
+        Model parameters (``phi_mean`` required); see the module docstring. ``chi`` is ignored
+        and does not enter the shape of the result.
     **kwargs
         Parameter values (arrays allowed) overriding those in ``params``.
 
@@ -767,7 +770,8 @@ def chi_local_maximum(params: ParamsLike = None, **kwargs: Any) -> NDArray:
     Parameters
     ----------
     params : Parameters or mapping, optional
-        Model parameters (``phi_mean`` required, ``chi`` ignored); see the module docstring.
+        Model parameters (``phi_mean`` required); see the module docstring. ``chi`` is ignored
+        and does not enter the shape of the result.
     **kwargs
         Parameter values (arrays allowed) overriding those in ``params``.
 
@@ -968,12 +972,12 @@ def phase_diagram(
         data_vars[name] = (dims, out[name].reshape(shape), {"long_name": attrs_long[name]})
 
     patterned, _, m, _, m_q = maxima_red
-    csum = (c1r + c2r).ravel()
     fhf = np.array(fhr, dtype=float).ravel()
+    macro = 0.5 * (fhf + np.ravel(c1r) + np.ravel(c2r))
     spin = {
-        "chi_spinodal_macro": 0.5 * (fhf + csum),
-        "chi_spinodal_patterned": 0.5 * (fhf - np.where(patterned, m, -csum)),
-        "chi_local_maximum": 0.5 * (fhf - np.where(patterned, m_q, -csum)),
+        "chi_spinodal_macro": macro,
+        "chi_spinodal_patterned": np.where(patterned, 0.5 * (fhf - m), macro),
+        "chi_local_maximum": np.where(patterned, 0.5 * (fhf - m_q), macro),
         "has_patterned_spinodal": patterned,
     }
     long = {

@@ -1,0 +1,262 @@
+"""Tests of the SUNDIALS IDA backend (gelphase.integrators.sundials)."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+import numpy as np
+import pytest
+import scipy.integrate as si
+import scipy.sparse as sp
+
+pytest.importorskip("sksundae")
+
+from gelphase import Parameters  # noqa: E402
+from gelphase.discretisation import Discretisation  # noqa: E402
+from gelphase.grid import PeriodicGrid  # noqa: E402
+from gelphase.integrators import IntegrationError, get_integrator  # noqa: E402
+from gelphase.integrators import sundials  # noqa: E402
+from gelphase.integrators.sundials import IDAIntegrator, jacobian_pattern  # noqa: E402
+
+PHI_MEAN = 0.4
+
+
+def make_disc(ell: float = 2.0, flux: str = "A", L: float = 64.0, **kw) -> Discretisation:
+    params = Parameters(phi_mean=PHI_MEAN, chi=3.0, G=0.01, K=0.01, ell=ell, flux=flux, **kw)
+    return Discretisation(params, PeriodicGrid(L=L, dx=0.5))
+
+
+def noisy_state(disc: Discretisation, amplitude: float = 1e-3, seed: int = 1) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    phi = PHI_MEAN + amplitude * rng.standard_normal(disc.grid.N)
+    phi += PHI_MEAN - phi.mean()
+    return disc.consistent_state(phi)
+
+
+def test_registry_gives_ida():
+    assert get_integrator("ida") is IDAIntegrator
+    assert IDAIntegrator.name == "ida"
+
+
+# ----------------------------------------------------------------------- (a) growth rate
+@pytest.mark.parametrize("flux", ["A", "B"])
+@pytest.mark.parametrize("ell", [0.0, 2.0])
+def test_cosine_mode_grows_at_linear_rate(ell, flux):
+    disc = make_disc(ell=ell, flux=flux, L=64.0)
+    x = disc.grid.x
+    c = np.cos(2.0 * np.pi * 4 * x / disc.grid.L)
+    a0 = 1e-6
+    phi0 = PHI_MEAN + a0 * c
+    sigma = disc.phi_dot(phi0) @ c / (a0 * (c @ c))  # discrete linear growth rate
+    assert sigma > 0.0
+    t_end = 3.0 / sigma
+    ida = IDAIntegrator(disc, 0.0, disc.consistent_state(phi0), rtol=1e-10, atol=1e-14)
+    y = ida.advance(t_end)
+    amplitude = (y[:: disc.n_fields] - PHI_MEAN) @ c / (c @ c)
+    rate = np.log(amplitude / a0) / t_end
+    assert rate == pytest.approx(sigma, rel=1e-2)
+
+
+# ----------------------------------------------------------------------- (b) conservation
+def test_total_mass_conserved():
+    disc = make_disc(ell=2.0, L=100.0)
+    y0 = noisy_state(disc)
+    b = disc.n_fields
+    mass0 = disc.total_mass(y0[::b])
+    ida = IDAIntegrator(disc, 0.0, y0, rtol=1e-6, atol=1e-8)
+    for t in (10.0, 100.0, 1000.0):
+        y = ida.advance(t)
+        assert abs(disc.total_mass(y[::b]) - mass0) <= 1e-12 * mass0
+    assert y[::b].std() > 0.1  # the run did phase separate
+    assert np.all((y[::b] > 0.0) & (y[::b] < 1.0))
+
+
+# ----------------------------------------------------------------------- (c) reference
+def test_agrees_with_scipy_bdf_on_local_ode():
+    disc = make_disc(ell=0.0, L=50.0)
+    assert disc.n_fields == 1  # an ODE: no algebraic fields
+    y0 = noisy_state(disc)
+    t_end = 100.0  # interfaces formed, before coarsening
+    ref = si.solve_ivp(
+        lambda t, y: disc.rhs(y),
+        (0.0, t_end),
+        y0,
+        method="BDF",
+        rtol=1e-10,
+        atol=1e-12,
+        jac=lambda t, y: disc.jacobian_sparse(y),
+    )
+    assert ref.success
+    y_ref = ref.y[:, -1]
+    assert y_ref.std() > 0.02
+    errors = {}
+    for rtol in (1e-6, 1e-8):
+        ida = IDAIntegrator(disc, 0.0, y0, rtol=rtol, atol=1e-2 * rtol)
+        errors[rtol] = np.abs(ida.advance(t_end) - y_ref).max()
+        assert errors[rtol] <= 200.0 * rtol
+    assert errors[1e-8] < 0.1 * errors[1e-6]  # the error follows the tolerance
+
+
+def test_outputs_exactly_at_requested_times():
+    disc = make_disc(ell=2.0, L=50.0)
+    y0 = noisy_state(disc)
+    one = IDAIntegrator(disc, 0.0, y0, rtol=1e-8, atol=1e-10)
+    many = IDAIntegrator(disc, 0.0, y0, rtol=1e-8, atol=1e-10)
+    y_one = one.advance(80.0)
+    for t in np.linspace(2.5, 80.0, 7):
+        y_many = many.advance(float(t))
+        assert many.t == float(t)
+    assert one.t == 80.0
+    assert np.abs(y_one - y_many).max() < 1e-5
+    # the algebraic fields stay consistent with phi
+    b = disc.n_fields
+    assert np.abs(disc.rhs(y_many)[~disc.differential]).max() < 1e-6
+    assert np.allclose(y_many, disc.consistent_state(y_many[::b]), atol=1e-6)
+    assert many.advance(80.0) is not y_many and many.t == 80.0
+
+
+def test_stats_are_filled():
+    disc = make_disc(ell=2.0, L=50.0)
+    ida = IDAIntegrator(disc, 0.0, noisy_state(disc), rtol=1e-6, atol=1e-8)
+    ida.advance(200.0)
+    s = ida.stats
+    assert s.steps > 10
+    assert s.jacobians > 0 and s.factorizations >= s.jacobians
+    assert s.rhs_calls >= s.steps and s.newton_iterations >= s.steps
+    assert s.wall_time > 0.0
+    assert ida.step_size > 0.0
+    assert s.failed_steps >= s.error_test_failures >= 0
+    assert set(s.as_dict()) >= {"steps", "rhs_calls", "jacobians", "wall_time"}
+
+
+def test_portable_counters_without_ida_memory(monkeypatch):
+    disc = make_disc(ell=2.0, L=50.0)
+    y0 = noisy_state(disc)
+    native = IDAIntegrator(disc, 0.0, y0, rtol=1e-6, atol=1e-8)
+    monkeypatch.setattr(sundials._IDAMemory, "attach", classmethod(lambda cls, solver: None))
+    with pytest.warns(RuntimeWarning, match="SuppressAlg"):
+        portable = IDAIntegrator(disc, 0.0, y0, rtol=1e-6, atol=1e-8)
+    assert not portable.native_counters
+    y_p = portable.advance(100.0)
+    y_n = native.advance(100.0)
+    assert np.abs(y_p - y_n).max() < 1e-3
+    assert portable.stats.steps > 10 and portable.stats.rhs_calls > portable.stats.steps
+    assert portable.stats.jacobians == portable.stats.factorizations > 0
+    assert portable.step_size > 0.0
+
+
+# ----------------------------------------------------------------------- (d) failures
+def test_too_many_steps_raises():
+    disc = make_disc(ell=2.0, L=50.0)
+    ida = IDAIntegrator(disc, 0.0, noisy_state(disc), rtol=1e-6, atol=1e-8, max_steps=5)
+    with pytest.raises(IntegrationError) as info:
+        ida.advance(1000.0)
+    err = info.value
+    assert 0.0 < err.t < 1000.0 and err.h > 0.0
+    assert "t = " in str(err) and "h = " in str(err) and "maximum number of steps" in str(err)
+
+
+def test_ida_error_flag_raises_with_message():
+    disc = make_disc(ell=2.0, L=50.0)
+    ida = IDAIntegrator(disc, 0.0, noisy_state(disc), rtol=1e-6, atol=1e-8, max_step=1e-3)
+    ida._solver._IDA__IDA  # the scikit-sundae solver object exists
+    # a residual that turns NaN after t = 1 (as for a state out of range) makes Newton fail
+    residual = ida._residual
+
+    def failing(t, y, yp, res):
+        residual(t, y, yp, res)
+        if t > 1.0:
+            res.fill(np.nan)
+
+    ida._residual = failing
+    ida._start(ida.t, ida.y, ida.yp, None)
+    with pytest.raises(IntegrationError) as info:
+        ida.advance(10.0)
+    err = info.value
+    assert 0.9 < err.t <= 1.0 and err.h > 0.0
+    assert "IDA flag" in err.reason
+    assert ida.t == err.t
+
+
+def test_state_check_rejection_raises():
+    disc = make_disc(ell=2.0, L=50.0)
+    y0 = noisy_state(disc)
+
+    def check(y):
+        return "phi spread above 0.01" if np.ptp(y[:: disc.n_fields]) > 0.01 else None
+
+    ida = IDAIntegrator(disc, 0.0, y0, rtol=1e-6, atol=1e-8, check=check, max_check_failures=4)
+    with pytest.raises(IntegrationError, match="state check failed: phi spread") as info:
+        ida.advance(500.0)
+    err = info.value
+    assert 0.0 < err.t < 500.0 and err.h > 0.0
+    assert check(ida.y) is None  # the state kept is the last admissible one
+    assert ida.stats.failed_steps >= 5
+
+
+def test_state_check_rejection_recovers():
+    disc = make_disc(ell=2.0, L=50.0)
+    y0 = noisy_state(disc)
+    calls = {"n": 0}
+
+    def check(y):  # reject the third accepted step once
+        calls["n"] += 1
+        return "rejected once" if calls["n"] == 3 else None
+
+    ida = IDAIntegrator(disc, 0.0, y0, rtol=1e-8, atol=1e-10, check=check)
+    y = ida.advance(50.0)
+    ref = IDAIntegrator(disc, 0.0, y0, rtol=1e-8, atol=1e-10).advance(50.0)
+    assert np.abs(y - ref).max() < 1e-5
+    assert ida.stats.failed_steps >= 1
+
+
+def test_residual_is_nan_outside_admissible_range():
+    disc = make_disc(ell=2.0, L=50.0)
+    y0 = noisy_state(disc)
+    ida = IDAIntegrator(disc, 0.0, y0)
+    res = np.empty_like(y0)
+    ida._residual(0.0, y0, ida.yp, res)
+    assert np.all(np.isfinite(res)) and np.abs(res).max() < 1e-10  # consistent start
+    bad = y0.copy()
+    bad[0] = 1.0
+    ida._residual(0.0, bad, ida.yp, res)
+    assert np.all(np.isnan(res))
+
+
+def test_inadmissible_initial_state_rejected():
+    disc = make_disc(ell=0.0, L=50.0)
+    y0 = noisy_state(disc)
+    y0[3] = -0.1
+    with pytest.raises(ValueError, match=r"\(0, 1\)"):
+        IDAIntegrator(disc, 0.0, y0)
+    with pytest.raises(ValueError, match="before the current time"):
+        IDAIntegrator(disc, 1.0, noisy_state(disc)).advance(0.5)
+
+
+# ----------------------------------------------------------------------- Jacobian
+@pytest.mark.parametrize(
+    "ell, stress", [(0.0, "paper"), (2.0, "paper"), (2.0, "variational")]
+)
+def test_iteration_matrix_matches_jacobian(ell, stress):
+    disc = make_disc(ell=ell, L=20.0, stress=stress)
+    y = noisy_state(disc, amplitude=0.05)
+    pattern = jacobian_pattern(disc)
+    jac = disc.jacobian_sparse(y)
+    jac.eliminate_zeros()
+    covered = sp.csr_matrix((np.ones(jac.nnz), jac.indices, jac.indptr), shape=jac.shape)
+    assert (covered - covered.multiply(pattern)).nnz == 0  # the pattern covers df/dy
+    gather = sundials._CSCGather(disc, pattern)
+    cj = 3.7
+    data = np.empty(pattern.nnz)
+    gather.fill(disc, y, cj, data)
+    matrix = sp.csc_matrix((data, pattern.indices, pattern.indptr), shape=pattern.shape)
+    expected = cj * np.diag(disc.mass_diagonal) - jac.toarray()
+    assert np.abs(matrix.toarray() - expected).max() < 1e-12 * np.abs(expected).max()
+
+
+def test_missing_sksundae_gives_clear_import_error(monkeypatch):
+    monkeypatch.setitem(sys.modules, "sksundae", None)
+    monkeypatch.delitem(sys.modules, "gelphase.integrators.sundials")
+    with pytest.raises(ImportError, match=r"pip install gelphase\[sundials\]"):
+        importlib.import_module("gelphase.integrators.sundials")
