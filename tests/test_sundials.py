@@ -160,7 +160,6 @@ def test_too_many_steps_raises():
 def test_ida_error_flag_raises_with_message():
     disc = make_disc(ell=2.0, L=50.0)
     ida = IDAIntegrator(disc, 0.0, noisy_state(disc), rtol=1e-6, atol=1e-8, max_step=1e-3)
-    ida._solver._IDA__IDA  # the scikit-sundae solver object exists
     # a residual that turns NaN after t = 1 (as for a state out of range) makes Newton fail
     residual = ida._residual
 

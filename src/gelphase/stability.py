@@ -332,20 +332,26 @@ def _bracketed_newton(
     hi: NDArray,
     x0: NDArray,
     args: tuple[NDArray, ...],
+    fscale: NDArray,
     *,
     rtol: float = 1e-14,
-    maxiter: int = 200,
+    maxiter: int = 100,
 ) -> NDArray:
     """Vectorised safeguarded Newton iteration (``rtsafe``) for a sign change in [lo, hi].
 
     ``func(x, *args)`` returns ``(f, df)``; it must satisfy ``f(lo) >= 0 >= f(hi)`` element-wise
     (``f`` positive on the left). Newton steps leaving the current bracket are replaced by
     bisection, so every element converges; converged elements are removed from the active set.
+    ``fscale`` is the magnitude of the terms summed in ``f``: steps below the rounding noise
+    ``eps * fscale / |df|`` count as converged, as do quadratically converging steps below
+    ``1e-7 |x|``.
     """
     lo = np.array(lo, dtype=float)
     hi = np.array(hi, dtype=float)
     x = np.array(x0, dtype=float)
     x = np.where(np.isfinite(x) & (x >= lo) & (x <= hi), x, 0.5 * (lo + hi))
+    noise = 8.0 * np.finfo(float).eps * np.abs(fscale)
+    prev = np.full_like(x, np.inf)
     active = np.arange(x.size)
     for _ in range(maxiter):
         if active.size == 0:
@@ -356,14 +362,19 @@ def _bracketed_newton(
         la = np.where(positive, xa, la)
         ha = np.where(positive, ha, xa)
         with np.errstate(divide="ignore", invalid="ignore"):
-            xn = xa - f / df
-        outside = ~((xn > la) & (xn < ha))
-        xn = np.where(outside, 0.5 * (la + ha), xn)
-        tol = rtol * np.abs(xn) + _TINY
-        done = (f == 0) | (np.abs(xn - xa) <= tol) | (ha - la <= tol)
+            step = f / df
+            xn = xa - step
+            floor = noise[active] / np.abs(df)
+        newton = (xn > la) & (xn < ha)
+        xn = np.where(newton, xn, 0.5 * (la + ha))
+        dx = np.abs(xn - xa)
+        tol = rtol * np.abs(xn) + floor + _TINY
+        quadratic = newton & (dx <= 1e-7 * np.abs(xn)) & (dx <= 1e-3 * prev[active])
+        done = (f == 0) | (dx <= tol) | (ha - la <= tol) | quadratic
         x[active] = np.where(f == 0, xa, xn)
         lo[active] = la
         hi[active] = ha
+        prev[active] = dx
         active = active[~done]
     return x
 
@@ -418,13 +429,15 @@ def _maxima(c1: NDArray, c2: NDArray, a2: NDArray) -> tuple[NDArray, ...]:
         c, d, aa = c1[sel], c2[sel], a2[sel]
         z = _cubic_largest_root(np.zeros_like(c), -aa * c, -2.0 * aa * d)
         hi = (np.sqrt(aa * (c + 2.0 * d)) - 1.0) / aa
-        uh = _bracketed_newton(_dh_d2h, np.zeros_like(c), hi, (z - 1.0) / aa, (c, d, aa))
+        uh = _bracketed_newton(_dh_d2h, np.zeros_like(c), hi, (z - 1.0) / aa, (c, d, aa),
+                               1.0 + aa * (c + 2.0 * d))
         E = 1.0 / (1.0 + aa * uh)
         u_h[sel] = uh
         m[sel] = -uh - E * (c + d * E)
         hi = (np.cbrt(aa * (c + 2.0 * d)) - 1.0) / aa
         guess = (np.cbrt(aa * (c + d)) - 1.0) / aa
-        uq = _bracketed_newton(_dq_d2q, np.zeros_like(c), hi, guess, (c, d, aa))
+        uq = _bracketed_newton(_dq_d2q, np.zeros_like(c), hi, guess, (c, d, aa),
+                               2.0 + 2.0 * aa * (c + 3.0 * d))
         E = 1.0 / (1.0 + aa * uq)
         u_q[sel] = uq
         m_q[sel] = -2.0 * uq - E * E * (c + d * (2.0 * E - 1.0))
@@ -457,7 +470,8 @@ def _k_star_u(Df, c1, c2, a2, u_q, case) -> NDArray:
             z = _cubic_largest_root(-(Dp * ap + 2.0) / 2.0, np.zeros_like(Dp), 0.5 * cp * ap)
             g = np.where(ap > 1e-7, (z - 1.0) / ap, 0.5 * (Dp - cp))
         guess[paper] = g
-    u[sel] = _bracketed_newton(_q_dq, lo, hi, guess, (D, c, d, aa))
+    u[sel] = _bracketed_newton(_q_dq, lo, hi, guess, (D, c, d, aa),
+                               np.abs(D) + c + 2.0 * d + 2.0 * hi)
     return u
 
 
@@ -486,14 +500,14 @@ def _band_u(Df, c1, c2, a2, u_h, case) -> tuple[NDArray, NDArray]:
     if np.any(general):
         D, c, d, aa, uh = Df[general], c1[general], c2[general], a2[general], u_h[general]
         hi = np.maximum(D, uh)  # h(u) < Df - u
-        u2[general] = _bracketed_newton(_h_dh, uh, hi, hi, (D, c, d, aa))
+        u2[general] = _bracketed_newton(_h_dh, uh, hi, hi, (D, c, d, aa), np.abs(D) + c + d + hi)
         second = case[general] == 2
         lower = np.zeros_like(D)
         if np.any(second):
             s = second
             lower[s] = _bracketed_newton(
                 _neg_h_dh, np.zeros_like(D[s]), uh[s], np.zeros_like(D[s]),
-                (D[s], c[s], d[s], aa[s]),
+                (D[s], c[s], d[s], aa[s]), np.abs(D[s]) + c[s] + d[s] + uh[s],
             )
         u1[general] = lower
     return u1, u2

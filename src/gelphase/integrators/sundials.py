@@ -162,7 +162,7 @@ class _IDAMemory:
 
     #: scikit-sundae releases whose object layout has been verified
     VERIFIED_RELEASES: ClassVar[tuple[str, ...]] = ("1.2",)
-    _libs: ClassVar[tuple[Any, Any] | None] = None
+    _libs: ClassVar[tuple[Any, Any, Any] | None | bool] = None  # False: not found
     _handler_type = ctypes.CFUNCTYPE(
         None,
         ctypes.c_int,
@@ -174,33 +174,45 @@ class _IDAMemory:
         ctypes.c_void_p,
     )
 
-    def __init__(self, mem: int, ctx: int, ida: Any, core: Any):
+    def __init__(self, mem: int, ctx: int, ida: Any, core: Any, nvec: Any):
         self.mem = ctypes.c_void_p(mem)
         self.ctx = ctypes.c_void_p(ctx)
         self._ida = ida
         self._core = core
+        self._nvec = nvec
         self.messages: list[str] = []
         self._handler = None
 
     # ------------------------------------------------------------- discovery
     @classmethod
-    def _load_libraries(cls) -> tuple[Any, Any] | None:
+    def _load_libraries(cls) -> tuple[Any, Any, Any] | None:
         if cls._libs is not None:
-            return cls._libs
+            return cls._libs or None
+        cls._libs = False
+        try:
+            from sksundae._cy_common import config
+        except ImportError:
+            return None
+        index = {"int": ctypes.c_int, "int32_t": ctypes.c_int32, "long int": ctypes.c_long,
+                 "int64_t": ctypes.c_int64}.get(str(config.get("SUNDIALS_INT_TYPE")))
+        if index is None or config.get("SUNDIALS_FLOAT_TYPE") != "double":
+            return None
+        keys = ("libsundials_ida", "libsundials_core", "libsundials_nvecserial")
         paths: dict[str, str] = {}
         try:
             with open("/proc/self/maps", encoding="utf-8") as maps:
                 for line in maps:
-                    path = line.split()[-1] if len(line.split()) >= 6 else ""
-                    for key in ("libsundials_ida", "libsundials_core"):
-                        if key in path.rsplit("/", 1)[-1]:
+                    fields = line.split()
+                    path = fields[-1] if len(fields) >= 6 else ""
+                    name = path.rsplit("/", 1)[-1]
+                    for key in keys:
+                        if name.startswith(key) and name[len(key) : len(key) + 1] in ("-", "."):
                             paths.setdefault(key, path)
         except OSError:
             return None
-        if len(paths) != 2:
+        if len(paths) != len(keys):
             return None
-        ida = ctypes.CDLL(paths["libsundials_ida"])
-        core = ctypes.CDLL(paths["libsundials_core"])
+        ida, core, nvec = (ctypes.CDLL(paths[key]) for key in keys)
         vp, pl, pd = ctypes.c_void_p, ctypes.POINTER(ctypes.c_long), ctypes.POINTER(ctypes.c_double)
         for name in (
             "IDAGetNumSteps",
@@ -220,11 +232,19 @@ class _IDAMemory:
             getattr(ida, name).restype = ctypes.c_int
         ida.IDASetSuppressAlg.argtypes = [vp, ctypes.c_int]
         ida.IDASetSuppressAlg.restype = ctypes.c_int
+        ida.IDASetConstraints.argtypes = [vp, vp]
+        ida.IDASetConstraints.restype = ctypes.c_int
+        nvec.N_VNew_Serial.argtypes = [index, vp]
+        nvec.N_VNew_Serial.restype = vp
+        core.N_VGetArrayPointer.argtypes = [vp]
+        core.N_VGetArrayPointer.restype = ctypes.POINTER(ctypes.c_double)
+        core.N_VDestroy.argtypes = [vp]
+        core.N_VDestroy.restype = None
         core.SUNContext_ClearErrHandlers.argtypes = [vp]
         core.SUNContext_ClearErrHandlers.restype = ctypes.c_int
         core.SUNContext_PushErrHandler.argtypes = [vp, cls._handler_type, vp]
         core.SUNContext_PushErrHandler.restype = ctypes.c_int
-        cls._libs = (ida, core)
+        cls._libs = (ida, core, nvec)
         return cls._libs
 
     @classmethod
@@ -290,6 +310,17 @@ class _IDAMemory:
     def suppress_algebraic(self) -> bool:
         return self._ida.IDASetSuppressAlg(self.mem, 1) == 0
 
+    def set_constraints(self, kinds: NDArray[np.float64]) -> bool:
+        """``IDASetConstraints`` with one entry per unknown (0: none, 2: > 0, ...)."""
+        vec = self._nvec.N_VNew_Serial(len(kinds), self.ctx)
+        if not vec:
+            return False
+        try:
+            np.ctypeslib.as_array(self._core.N_VGetArrayPointer(vec), (len(kinds),))[:] = kinds
+            return self._ida.IDASetConstraints(self.mem, vec) == 0  # IDA keeps a copy
+        finally:
+            self._core.N_VDestroy(vec)
+
     def capture_errors(self) -> None:
         """Replace scikit-sundae's printing error handler by one that stores the messages."""
 
@@ -325,8 +356,7 @@ class IDAIntegrator(Integrator):
         Initial step size (default: IDA's estimate).
     check : callable, optional
         ``check(y) -> None | str``, run on every accepted step. A rejected state makes IDA
-        restart from the last accepted state with a quarter of the step size, at most
-        ``max_check_failures`` times in a row.
+        restart from the last accepted state with a quarter of the step size.
     max_steps : int
         Largest number of internal steps in one :meth:`advance` call.
     max_order : int
@@ -336,7 +366,8 @@ class IDAIntegrator(Integrator):
     suppress_alg : bool
         Exclude the algebraic fields from the local error test when possible.
     max_check_failures : int
-        Consecutive rejections by ``check`` before :class:`IntegrationError` is raised.
+        Rejections by ``check`` without five accepted steps in between before
+        :class:`IntegrationError` is raised.
 
     Raises
     ------
@@ -365,6 +396,8 @@ class IDAIntegrator(Integrator):
     """
 
     name: ClassVar[str] = "ida"
+    #: accepted steps after which earlier rejections by ``check`` no longer count
+    _SETTLE_STEPS: ClassVar[int] = 5
 
     def __init__(
         self,
@@ -462,8 +495,6 @@ class IDAIntegrator(Integrator):
             "max_step": 0.0 if math.isinf(self.max_step) else self.max_step,
             "max_order": self.max_order,
             "max_num_steps": 500,  # per one-step call: never reached
-            "constraints_idx": [int(i) for i in self._phi_index],
-            "constraints_type": [2] * len(self._phi_index),  # phi > 0
         }
 
     def _start(self, t: float, y: NDArray, yp: NDArray, first_step: float | None) -> None:
@@ -484,7 +515,12 @@ class IDAIntegrator(Integrator):
         self._native = _IDAMemory.attach(solver)
         if self._native is not None:
             self._native.capture_errors()
-            if self.suppress_alg and self._algebraic and not self._native.suppress_algebraic():
+            constraints = np.zeros(self.disc.size)
+            constraints[self._phi_index] = 2.0  # phi > 0
+            ok = self._native.set_constraints(constraints)
+            if ok and self.suppress_alg and self._algebraic:
+                ok = self._native.suppress_algebraic()
+            if not ok:  # pragma: no cover - the calls only check their arguments
                 self._native = None
         if self._native is None and self.suppress_alg and self._algebraic:
             warnings.warn(
@@ -549,6 +585,14 @@ class IDAIntegrator(Integrator):
         """True when the counters and options come from the IDA memory itself."""
         return self._native is not None
 
+    def _inadmissible(self, y: NDArray) -> str | None:
+        """Why an accepted state is rejected (phi outside (0, 1), then ``check``), or None."""
+        phi = y[:: self._b]
+        lo, hi = float(phi.min()), float(phi.max())
+        if not (lo > 0.0 and hi < 1.0):
+            return f"phi left (0, 1): min {lo:.6g}, max {hi:.6g}"
+        return self.check(y) if self.check is not None else None
+
     def _failure(self, t: float, result: Any) -> IntegrationError:
         h = self._h_last
         reason = f"IDA flag {result.status}: {result.message}"
@@ -598,7 +642,8 @@ class IDAIntegrator(Integrator):
         solver = self._solver
         assert solver is not None
         t_prev, y_prev, yp_prev = self.t, self.y, self.yp
-        rejections = 0
+        rejections = 0  # rejections by check() since the step size last settled
+        settled = 0  # accepted steps since the last rejection
         steps = 0
         while True:
             if steps >= self.max_steps:
@@ -614,16 +659,16 @@ class IDAIntegrator(Integrator):
             t_new = float(result.t)
             y_new = np.asarray(result.y, dtype=float).reshape(-1)
             yp_new = np.asarray(result.yp, dtype=float).reshape(-1)
-            if result.status == _IDA_SUCCESS:
-                h = self._native.last_step() if self._native is not None else t_new - t_prev
-                if math.isfinite(h) and h > 0.0:
-                    self._h_last = h
-            message = self.check(y_new) if self.check is not None else None
+            h = self._native.last_step() if self._native is not None else t_new - t_prev
+            if math.isfinite(h) and h > 0.0:
+                self._h_last = h
+            message = self._inadmissible(y_new)
             if message is not None:
                 rejections += 1
                 if rejections > self.max_check_failures:
                     self.t, self.y, self.yp = t_prev, y_prev, yp_prev
                     raise IntegrationError(t_prev, self._h_last, f"state check failed: {message}")
+                settled = 0
                 self._base.failed_steps += 1
                 self._base.steps -= 1  # the rejected step was accepted by IDA
                 self._h_last *= 0.25
@@ -631,7 +676,9 @@ class IDAIntegrator(Integrator):
                 solver = self._solver
                 assert solver is not None
                 continue
-            rejections = 0
+            settled += 1
+            if settled >= self._SETTLE_STEPS:
+                rejections = 0
             t_prev, y_prev, yp_prev = t_new, y_new, yp_new
             if result.status == _IDA_TSTOP_RETURN or t_new >= t_out:
                 break

@@ -1,0 +1,94 @@
+"""Checkpoints: a run killed with SIGKILL and resumed gives the uninterrupted output."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from gelphase.io import RunDirectory, open_run
+
+RUN_FILE = """
+[parameters]
+phi_mean = 0.4
+chi = 3.0
+G = 0.01
+K = 0.01
+ell = 2.0
+
+[grid]
+L = 400.0
+dx = 0.5
+
+[time]
+t_end = 3e4
+per_decade = 20
+
+[initial]
+seed = 5
+
+[solver]
+checkpoint_interval = 0.0
+"""
+
+DATA = ("phi", "sigma", "free_energy", "mass", "droplet_count", "mean_droplet_size",
+        "pattern_length", "peak_wavelength", "step_size", "steps")
+
+
+def _cli(*args):
+    return [sys.executable, "-m", "gelphase.cli", *args]
+
+
+def _kill_after_rows(cmd, parts, rows, timeout=120):
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        if proc.poll() is not None:
+            pytest.fail(f"run ended before it could be killed: {proc.stderr.read().decode()}")
+        if parts.exists() and len(list(parts.glob("row-*.npz"))) >= rows:
+            break
+        time.sleep(0.005)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    d = tmp_path_factory.mktemp("reference")
+    cfg = d / "run.toml"
+    cfg.write_text(RUN_FILE)
+    ref = d / "ref.nc"
+    subprocess.run(_cli("simulate", str(cfg), "-o", str(ref), "--quiet"), check=True)
+    return cfg, ref
+
+
+@pytest.mark.parametrize("rows", [3, 40, 75])
+def test_resume_after_sigkill_is_bit_identical(tmp_path, reference, rows):
+    cfg, ref = reference
+
+    out = tmp_path / "out.nc"
+    parts = RunDirectory(out).path
+    _kill_after_rows(_cli("simulate", str(cfg), "-o", str(out), "--quiet"), parts, rows)
+    assert not out.exists() and parts.exists()
+    subprocess.run(_cli("simulate", str(cfg), "-o", str(out), "--quiet", "--resume"), check=True)
+    a, b = open_run(ref), open_run(out)
+    for name in DATA:
+        np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+    assert b.attrs["status"] == "complete"
+    assert a.attrs["stats_steps"] == b.attrs["stats_steps"]
+    assert not parts.exists()
+
+
+def test_resume_of_a_finished_run_returns_it(tmp_path):
+    from gelphase import Parameters, Simulation, simulate
+
+    out = tmp_path / "done.nc"
+    ds = simulate(Parameters(phi_mean=0.4, chi=3), L=20, t_end=10, output=out, progress=False)
+    xr.testing.assert_identical(Simulation.resume(out), ds)
+    with pytest.raises(FileNotFoundError, match="no interrupted run to resume"):
+        Simulation.resume(tmp_path / "missing.nc")
