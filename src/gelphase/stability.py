@@ -365,7 +365,7 @@ def _bracketed_newton(
             step = f / df
             xn = xa - step
             floor = noise[active] / np.abs(df)
-        newton = (xn > la) & (xn < ha)
+        newton = (xn >= la) & (xn <= ha)
         xn = np.where(newton, xn, 0.5 * (la + ha))
         dx = np.abs(xn - xa)
         tol = rtol * np.abs(xn) + floor + _TINY
@@ -383,17 +383,22 @@ def _cubic_largest_root(b2: NDArray, b1: NDArray, b0: NDArray) -> NDArray:
     """Largest real root of z^3 + b2 z^2 + b1 z + b0 = 0 (Cardano / trigonometric form)."""
     shift = -b2 / 3.0
     p = b1 - b2 * b2 / 3.0
-    q = 2.0 * b2**3 / 27.0 - b2 * b1 / 3.0 + b0
+    q = (2.0 / 27.0) * b2**3 - b2 * b1 / 3.0 + b0
     disc = (0.5 * q) ** 2 + (p / 3.0) ** 3
-    with np.errstate(invalid="ignore", divide="ignore"):
-        # one real root
-        A = -np.copysign(np.cbrt(0.5 * np.abs(q) + np.sqrt(np.maximum(disc, 0.0))), q)
-        t_one = np.where(A != 0.0, A - p / (3.0 * A), 0.0)
-        # three real roots: the largest
-        r = np.sqrt(np.maximum(-p / 3.0, 0.0))
-        arg = np.where(r > 0, (0.5 * q) / np.where(r > 0, -(r**3), 1.0), 0.0)
-        t_three = 2.0 * r * np.cos(np.arccos(np.clip(arg, -1.0, 1.0)) / 3.0)
-    return np.where(disc > 0, t_one, t_three) + shift
+    t = np.empty_like(q)
+    one = disc > 0
+    if np.any(one):  # one real root
+        qo, po = q[one], p[one]
+        A = -np.copysign(np.cbrt(0.5 * np.abs(qo) + np.sqrt(disc[one])), qo)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            t[one] = np.where(A != 0.0, A - po / (3.0 * A), 0.0)
+    three = ~one
+    if np.any(three):  # three real roots: the largest
+        r = np.sqrt(-p[three] / 3.0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            arg = np.where(r > 0, -0.5 * q[three] / r**3, 0.0)
+        t[three] = 2.0 * r * np.cos(np.arccos(np.clip(arg, -1.0, 1.0)) / 3.0)
+    return t + shift
 
 
 # ------------------------------------------------------------------- chi-independent maxima
