@@ -383,8 +383,9 @@ def _cubic_largest_root(b2: NDArray, b1: NDArray, b0: NDArray) -> NDArray:
     """Largest real root of z^3 + b2 z^2 + b1 z + b0 = 0 (Cardano / trigonometric form)."""
     shift = -b2 / 3.0
     p = b1 - b2 * b2 / 3.0
-    q = (2.0 / 27.0) * b2**3 - b2 * b1 / 3.0 + b0
-    disc = (0.5 * q) ** 2 + (p / 3.0) ** 3
+    q = (2.0 / 27.0) * b2 * b2 * b2 - b2 * b1 / 3.0 + b0
+    p3 = p / 3.0
+    disc = 0.25 * q * q + p3 * p3 * p3
     t = np.empty_like(q)
     one = disc > 0
     if np.any(one):  # one real root
@@ -396,7 +397,7 @@ def _cubic_largest_root(b2: NDArray, b1: NDArray, b0: NDArray) -> NDArray:
     if np.any(three):  # three real roots: the largest
         r = np.sqrt(-p[three] / 3.0)
         with np.errstate(invalid="ignore", divide="ignore"):
-            arg = np.where(r > 0, -0.5 * q[three] / r**3, 0.0)
+            arg = np.where(r > 0, -0.5 * q[three] / (r * r * r), 0.0)
         t[three] = 2.0 * r * np.cos(np.arccos(np.clip(arg, -1.0, 1.0)) / 3.0)
     return t + shift
 
@@ -425,7 +426,7 @@ def _maxima(c1: NDArray, c2: NDArray, a2: NDArray) -> tuple[NDArray, ...]:
         m[sel] = -c + (root - 1.0) ** 2 / aa  # max h = Df - 2 sqrt(c)/a + 1/a^2
         z = np.cbrt(aa * c)  # 1 + a^2 u_q: maximum of ds/du at z^3 = c a^2
         u_q[sel] = (z - 1.0) / aa
-        m_q[sel] = -c + (z - 1.0) ** 2 * (z + 2.0) / aa
+        m_q[sel] = -c + (z - 1.0) * (z - 1.0) * (z + 2.0) / aa
 
     # variational stress: depressed cubic z^3 - a2 c1 z - 2 a2 c2 = 0 for h' = 0, polished;
     # bracketed Newton for q' = 0 (q' has a single sign change)
@@ -883,7 +884,7 @@ def stiffness_spinodal_patterned(
         C = -2.0 * w * c2
         Q = -0.5 * (B + np.where(B >= 0, 1.0, -1.0) * np.sqrt(B * B - 4.0 * A * C))
         z = np.where(B >= 0, C / Q, Q / A)
-        g_tangent = z**3 / (a2 * (c1 * z + 2.0 * c2))
+        g_tangent = z * z * z / (a2 * (c1 * z + 2.0 * c2))
         g_macro = Df / (c1 + c2)
         distinct = Df * a2 > (c1 + c2) / (c1 + 2.0 * c2)
         g = np.where(Df > 0, np.where(distinct, g_tangent, g_macro), np.nan)
