@@ -69,12 +69,15 @@ def main() -> None:
             t_bf = (time.perf_counter() - t0) / idx.size * 1e6
             k_ex = ds["k_star"].values.ravel()[idx]
             unstable = ds["case"].values.ravel()[idx] <= 2
-            err = np.max(np.abs(k_bf[unstable] - k_ex[unstable])) if unstable.any() else 0.0
+            missed = unstable & (s_bf <= 0)  # band narrower than the k spacing
+            found = unstable & ~missed
+            err = np.max(np.abs(k_bf[found] - k_ex[found])) if found.any() else 0.0
             counts = np.bincount(ds["case"].values.ravel(), minlength=5)[1:]
             print(f"  flux {flux}, {stress:11s}: {t_fast:6.3f} s per 1e6 points; brute force "
-                  f"({args.n_k} k values) {t_bf:7.2f} s per 1e6 points -> {t_bf / t_fast:5.0f}x "
-                  f"slower, its k* off by up to {err:.1e}; cases 1-4: {counts.tolist()}")
-
+                  f"({args.n_k} k values) {t_bf:6.2f} s per 1e6 points = {t_bf / t_fast:4.0f}x "
+                  f"slower; the scan's k* is off by up to {err:.1e} and it misses "
+                  f"{missed.sum()} of {unstable.sum()} unstable points; "
+                  f"cases 1-4: {counts.tolist()}")
 
 if __name__ == "__main__":
     main()

@@ -449,6 +449,7 @@ class IDAIntegrator(Integrator):
         self._attempts = 0
         self._base = IntegratorStats()  # counters of finished IDA runs (before restarts)
         self._h_last = 0.0
+        self._callback_error: BaseException | None = None
         self._native: _IDAMemory | None = None
         self._solver: _SksundaeIDA | None = None
         self._start(self.t, self.y, self.yp, first_step)
@@ -460,26 +461,42 @@ class IDAIntegrator(Integrator):
         if t != self._attempt_time:
             self._attempt_time = t
             self._attempts += 1
-        phi = y[:: self._b]
-        if not (phi.min() > 0.0 and phi.max() < 1.0):
+        if self._callback_error is not None:
             res.fill(np.nan)
             return
-        self.disc.rhs(y, out=res)
-        np.negative(res, out=res)
-        res[:: self._b] += yp[:: self._b]
+        try:
+            phi = y[:: self._b]
+            if not (phi.min() > 0.0 and phi.max() < 1.0):
+                res.fill(np.nan)
+                return
+            self.disc.rhs(y, out=res)
+            np.negative(res, out=res)
+            res[:: self._b] += yp[:: self._b]
+        except BaseException as exc:  # re-raised once IDA returns (see _raise_callback_error)
+            self._callback_error = exc
+            res.fill(np.nan)
 
     def _jacobian(
         self, t: float, y: NDArray, yp: NDArray, res: NDArray, cj: float, jj: NDArray
     ) -> None:
         """``cj M - df/dy`` in the CSC order of the sparsity pattern."""
         self._own["jacobians"] += 1
-        phi = y[:: self._b]
-        if not (phi.min() > 0.0 and phi.max() < 1.0):
-            # the residual is NaN there anyway: factorise the identity, not garbage
-            jj.fill(0.0)
-            jj[self._gather.diagonal] = 1.0
-            return
-        self._gather.fill(self.disc, y, cj, jj)
+        try:
+            phi = y[:: self._b]
+            if self._callback_error is None and phi.min() > 0.0 and phi.max() < 1.0:
+                self._gather.fill(self.disc, y, cj, jj)
+                return
+        except BaseException as exc:
+            self._callback_error = exc
+        # the residual is NaN there anyway: factorise the identity, not garbage
+        jj.fill(0.0)
+        jj[self._gather.diagonal] = 1.0
+
+    def _raise_callback_error(self) -> None:
+        """Re-raise an exception of the residual or Jacobian after IDA has returned."""
+        exc, self._callback_error = self._callback_error, None
+        if exc is not None:
+            raise exc
 
     # ------------------------------------------------------------- set-up
     def _options(self, first_step: float | None) -> dict[str, Any]:
@@ -495,6 +512,11 @@ class IDAIntegrator(Integrator):
             "max_step": 0.0 if math.isinf(self.max_step) else self.max_step,
             "max_order": self.max_order,
             "max_num_steps": 500,  # per one-step call: never reached
+            # IDACalcIC (IDA_YA_YDP_INIT) polishes the consistent start: one Newton iteration.
+            # It also factorises the matrix once, which SuperLU_MT needs before it can be
+            # freed safely (freeing a never-factorised SuperLU_MT solver crashes)
+            "calc_initcond": "yp0",
+            "calc_init_dt": float(first_step or 0.01),
         }
 
     def _start(self, t: float, y: NDArray, yp: NDArray, first_step: float | None) -> None:
@@ -505,8 +527,14 @@ class IDAIntegrator(Integrator):
             # sparsity + jacfn: scikit-sundae warns that its own sparse DQ Jacobian is unused
             warnings.filterwarnings("ignore", message=".*Custom sparse Jacobian approximation.*")
             solver = _SksundaeIDA(self._residual, **self._options(first_step))
-        result = solver.init_step(float(t), y, yp)
-        if not result.success:  # pragma: no cover - init only checks sizes
+        self._callback_error = None
+        try:
+            result = solver.init_step(float(t), y, yp)
+        except RuntimeError as exc:
+            self._raise_callback_error()
+            raise IntegrationError(t, 0.0, f"IDA initialisation failed: {exc}") from None
+        self._raise_callback_error()
+        if not result.success:  # pragma: no cover - errors are raised by init_step
             raise IntegrationError(t, 0.0, f"IDA initialisation failed: {result.message}")
         self._solver = solver
         self._own = {"residuals": 0, "jacobians": 0, "steps": 0}
@@ -651,6 +679,7 @@ class IDAIntegrator(Integrator):
                     t_prev, self._h_last, f"maximum number of steps ({self.max_steps}) reached before t = {t_out:g}"
                 )
             result = solver.step(t_out, method="onestep", tstop=t_out)
+            self._raise_callback_error()
             if result.status not in (_IDA_SUCCESS, _IDA_TSTOP_RETURN):
                 self.t, self.y, self.yp = t_prev, y_prev, yp_prev
                 raise self._failure(t_prev, result)
