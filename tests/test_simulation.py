@@ -239,3 +239,22 @@ def test_bad_run_settings_fail_before_any_work(kwargs, message):
     with pytest.raises(ParameterError) as err:
         Simulation(Parameters(phi_mean=0.4, chi=3), **kwargs)
     assert str(err.value).startswith(message)
+
+
+@pytest.mark.parametrize("ell", [0.0, 2.0])
+@pytest.mark.parametrize("rtol", [1e-6, 1e-8])
+def test_bdf_and_sundials_ida_agree(ell, rtol):
+    pytest.importorskip("sksundae")
+    params = Parameters(phi_mean=0.4, chi=3.0, G=0.01, K=0.01, ell=ell)
+    L = 40.0
+    init = _smooth_initial(L, 0.5)
+    common = dict(L=L, times=[0.0, 100.0, 200.0], initial=init, rtol=rtol, atol=rtol * 1e-2, **FAST)
+    ours = simulate(params, solver="bdf", **common)
+    ida = simulate(params, solver="ida", **common)
+    ref = simulate(params, solver="bdf", **{**common, "rtol": 1e-11, "atol": 1e-13})
+    assert np.ptp(ref.phi.values[-1]) > 0.5  # interfaces have formed
+    # global errors of both stay within a modest multiple of the tolerance
+    for ds in (ours, ida):
+        assert np.max(np.abs(ds.phi.values[-1] - ref.phi.values[-1])) < 100 * rtol
+    assert np.max(np.abs(ours.phi.values[-1] - ida.phi.values[-1])) < 100 * rtol
+    assert ida.attrs["solver"] == "ida" and ida.attrs["stats_steps"] > 0

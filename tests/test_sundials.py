@@ -159,13 +159,16 @@ def test_too_many_steps_raises():
 
 def test_ida_error_flag_raises_with_message():
     disc = make_disc(ell=2.0, L=50.0)
-    ida = IDAIntegrator(disc, 0.0, noisy_state(disc), rtol=1e-6, atol=1e-8, max_step=1e-3)
-    # a residual that turns NaN after t = 1 (as for a state out of range) makes Newton fail
+    ida = IDAIntegrator(disc, 0.0, noisy_state(disc), rtol=1e-6, atol=1e-8, max_step=1e-2)
+    # once called beyond t = 1 the residual stays NaN (as for a state out of range): the
+    # Newton iteration fails at every step size and IDA gives up with an error flag
     residual = ida._residual
+    broken = {"on": False}
 
     def failing(t, y, yp, res):
+        broken["on"] = broken["on"] or t > 1.0
         residual(t, y, yp, res)
-        if t > 1.0:
+        if broken["on"]:
             res.fill(np.nan)
 
     ida._residual = failing
@@ -173,9 +176,28 @@ def test_ida_error_flag_raises_with_message():
     with pytest.raises(IntegrationError) as info:
         ida.advance(10.0)
     err = info.value
-    assert 0.9 < err.t <= 1.0 and err.h > 0.0
-    assert "IDA flag" in err.reason
-    assert ida.t == err.t
+    assert 0.95 < err.t <= 1.0 and err.h > 0.0
+    assert "IDA flag -4" in err.reason and "t = " in str(err) and "h = " in str(err)
+    assert ida.t == err.t  # the last accepted state is kept
+    assert ida.stats.newton_failures >= 10
+
+
+def test_step_size_underflow_raises():
+    disc = make_disc(ell=2.0, L=50.0)
+    ida = IDAIntegrator(disc, 0.0, noisy_state(disc), rtol=1e-6, atol=1e-8, max_step=1e-2)
+    residual = ida._residual
+
+    def failing(t, y, yp, res):  # NaN beyond t = 1 only: IDA creeps up to t = 1
+        residual(t, y, yp, res)
+        if t > 1.0:
+            res.fill(np.nan)
+
+    ida._residual = failing
+    ida._start(ida.t, ida.y, ida.yp, None)
+    with pytest.raises(IntegrationError, match="step size underflow") as info:
+        ida.advance(10.0)
+    assert info.value.t == pytest.approx(1.0, abs=1e-12)
+    assert ida.stats.steps < 2000
 
 
 def test_state_check_rejection_raises():

@@ -170,25 +170,51 @@ def check_blocks(blocks: ArrayLike) -> tuple[NDArray[np.float64], int, int, int]
 
 
 # --------------------------------------------------------------------------- kernels
-@numba.njit(inline="always", **_JIT)
-def _row_scale(blocks, i, r, equilibrate):
-    """Largest modulus of row (i, r), power-of-two scale factor and a non-finite flag."""
+_BIG = np.finfo(np.float64).max
+
+
+@numba.njit(**_JIT)
+def _block_scales(blocks, i, equilibrate, rs, colmax, wrap):
+    """Row scales of block row i (into rs) and their columns' contribution to colmax.
+
+    Returns -1, or ``r`` for the first row with a non-finite entry, or ``b + r`` for the
+    first identically zero row of the block.
+    """
+    n = blocks.shape[0]
     w = blocks.shape[1]
     b = blocks.shape[2]
-    mx = 0.0
-    chk = 0.0
+    p = (w - 1) // 2
+    mx = np.zeros(b)
+    bad = -1
     for d in range(w):
-        for q in range(b):
-            a = abs(blocks[i, d, r, q])
-            chk += a * 0.0  # NaN iff some entry is inf or NaN
-            if a > mx:
-                mx = a
-    if chk != 0.0 or chk != chk:
-        return 0.0, 1.0, True
-    if mx == 0.0 or not equilibrate:
-        return mx, 1.0, False
-    e = math.frexp(mx)[1]
-    return mx, math.ldexp(1.0, -e), False
+        for r in range(b):
+            m = mx[r]
+            for q in range(b):
+                a = abs(blocks[i, d, r, q])
+                if not a <= _BIG:  # inf or NaN
+                    bad = r
+                m = max(m, a)
+            mx[r] = m
+    if bad >= 0:
+        return bad
+    for r in range(b):
+        if mx[r] == 0.0:
+            return b + r
+        rs[i * b + r] = math.ldexp(1.0, -math.frexp(mx[r])[1]) if equilibrate else 1.0
+    for d in range(w):
+        jb = i + d - p
+        if wrap:
+            if jb < 0:
+                jb += n
+            elif jb >= n:
+                jb -= n
+        for r in range(b):
+            s = rs[i * b + r]
+            for q in range(b):
+                a = abs(blocks[i, d, r, q]) * s
+                col = jb * b + q
+                colmax[col] = max(colmax[col], a)
+    return -1
 
 
 @numba.njit(**_JIT)
@@ -232,6 +258,14 @@ def _dense_lu(T, m, tpiv, colmax, c0, tol):
 
 
 @numba.njit(**_JIT)
+def _scale_status(code, i, b):
+    """Translate a _block_scales code into (status, row)."""
+    if code < b:
+        return _NONFINITE, i * b + code
+    return _ZERO_ROW, i * b + code - b
+
+
+@numba.njit(**_JIT)
 def _factor_kernel(blocks, equilibrate, tol, dense, J0, kl, kr, kc, W, F,
                    rs, colmax, fr, L, U, ipiv, T, tpiv):
     """Factorise; see the module docstring. Returns (status, index, ratio, minratio)."""
@@ -250,14 +284,13 @@ def _factor_kernel(blocks, equilibrate, tol, dense, J0, kl, kr, kc, W, F,
             for c in range(m):
                 T[i, c] = 0.0
         for i in range(n):
+            code = _block_scales(blocks, i, equilibrate, rs, colmax, True)
+            if code >= 0:
+                st, row = _scale_status(code, i, b)
+                return st, row, 0.0, 0.0
             for r in range(b):
                 row = i * b + r
-                mx, s, bad = _row_scale(blocks, i, r, equilibrate)
-                if bad:
-                    return _NONFINITE, row, 0.0, 0.0
-                if mx == 0.0:
-                    return _ZERO_ROW, row, 0.0, 0.0
-                rs[row] = s
+                s = rs[row]
                 for d in range(w):
                     jb = i + d - p
                     if jb < 0:
@@ -265,61 +298,58 @@ def _factor_kernel(blocks, equilibrate, tol, dense, J0, kl, kr, kc, W, F,
                     elif jb >= n:
                         jb -= n
                     for q in range(b):
-                        a = blocks[i, d, r, q] * s
-                        col = jb * b + q
-                        T[row, col] += a
-                        if abs(a) > colmax[col]:
-                            colmax[col] = abs(a)
+                        T[row, jb * b + q] += blocks[i, d, r, q] * s
         return _dense_lu(T, m, tpiv, colmax, 0, tol)
 
-    # ---------------------------------------------------------------- frontal phase
+    # ---------------------------------------------------------------- initial front
     tail0 = N - kc
     for pos in range(W + kc):
         for s in range(Fp):
             fr[pos, s] = 0.0
-    # initial front: band rows 0..kl in slots 0..kl, border rows in slots kl+1..F-1
-    for s in range(F):
-        if s <= kl:
-            row = s
-        else:
-            row = N - kr + (s - kl - 1)
-        i = row // b
-        r = row - i * b
-        mx, sc, bad = _row_scale(blocks, i, r, equilibrate)
-        if bad:
-            return _NONFINITE, row, 0.0, 0.0
-        if mx == 0.0:
-            return _ZERO_ROW, row, 0.0, 0.0
-        rs[row] = sc
-        for d in range(w):
-            jb = i + d - p
-            if jb < 0:
-                jb += n
-            elif jb >= n:
-                jb -= n
-            for q in range(b):
-                col = jb * b + q
-                a = blocks[i, d, r, q] * sc
-                if col < W:
-                    pos = col
-                else:
-                    pos = W + (col - tail0)
-                fr[pos, s] += a
-                if abs(a) > colmax[col]:
-                    colmax[col] = abs(a)
+    # band rows 0..kl (block rows 0..p) in slots 0..kl, border rows (block rows n-p..n-1)
+    # in slots kl+1..F-1
+    for ii in range(2 * p + 1):
+        i = ii if ii <= p else n - p + (ii - p - 1)
+        code = _block_scales(blocks, i, equilibrate, rs, colmax, True)
+        if code >= 0:
+            st, row = _scale_status(code, i, b)
+            return st, row, 0.0, 0.0
+        for r in range(b):
+            s = ii * b + r
+            sc = rs[i * b + r]
+            for d in range(w):
+                jb = i + d - p
+                if jb < 0:
+                    jb += n
+                elif jb >= n:
+                    jb -= n
+                for q in range(b):
+                    col = jb * b + q
+                    pos = col if col < W else W + (col - tail0)
+                    fr[pos, s] += blocks[i, d, r, q] * sc
+    # block row p+1 supplies the first entering rows; every later band block row is scaled
+    # (and enters colmax) one block ahead of its first row entering the front
+    code = _block_scales(blocks, p + 1, equilibrate, rs, colmax, False)
+    if code >= 0:
+        st, row = _scale_status(code, p + 1, b)
+        return st, row, 0.0, 0.0
+    nscaled = p + 1
 
+    # ---------------------------------------------------------------- frontal phase
     minratio = np.inf
     lrow = np.zeros(Fp)
+    # pivot search for column 0
+    best = -1.0
+    piv = 0
+    for s in range(F):
+        a = abs(fr[0, s])
+        if a > best:
+            best = a
+            piv = s
+    nb = p + 1  # block row and row-in-block of the next entering row, kl + 1
+    nr = 0
     jpos = 0
     for j in range(J0):
-        # pivot search over the whole front (band rows and border rows)
-        best = -1.0
-        piv = 0
-        for s in range(F):
-            a = abs(fr[jpos, s])
-            if a > best:
-                best = a
-                piv = s
         ref = colmax[j]
         ratio = best / ref if ref > 0.0 else 0.0
         if not (best > tol * ref) or ref == 0.0:
@@ -337,58 +367,79 @@ def _factor_kernel(blocks, equilibrate, tol, dense, J0, kl, kr, kc, W, F,
             L[j, s] = lrow[s]
         ipiv[j] = piv
         U[j, 0] = inv
-        # write the pivot row to U and apply the rank-one update to the front
+        # pivot row -> row j of U (entries below _DROP flushed to zero)
         pos = jpos
         for k in range(1, W):
             pos += 1
             if pos == W:
                 pos = 0
             u = fr[pos, piv]
-            if abs(u) < _DROP:
-                u = 0.0
-            U[j, k] = u
-            if u != 0.0:
-                for s in range(Fp):
-                    fr[pos, s] -= lrow[s] * u
+            U[j, k] = u if abs(u) >= _DROP else 0.0
         for t in range(kc):
             u = fr[W + t, piv]
-            if abs(u) < _DROP:
-                u = 0.0
-            U[j, W + t] = u
-            if u != 0.0:
-                for s in range(Fp):
-                    fr[W + t, s] -= lrow[s] * u
-        # column j leaves the window and column j + W takes its place; the freed slot
+            U[j, W + t] = u if abs(u) >= _DROP else 0.0
+        # column j + 1 first: it decides the next pivot
+        npos = jpos + 1
+        if npos == W:
+            npos = 0
+        u = U[j, 1]
+        if u != 0.0:
+            for s in range(Fp):
+                fr[npos, s] -= lrow[s] * u
+        # column j leaves the window, column j + W takes its place; the freed slot
         # receives band row j + kl + 1 (no wrap, no tail entries)
         for s in range(Fp):
             fr[jpos, s] = 0.0
         for pp in range(W + kc):
             fr[pp, piv] = 0.0
-        row = j + kl + 1
-        i = row // b
-        r = row - i * b
-        mx, sc, bad = _row_scale(blocks, i, r, equilibrate)
-        if bad:
-            return _NONFINITE, row, 0.0, 0.0
-        if mx == 0.0:
-            return _ZERO_ROW, row, 0.0, 0.0
-        rs[row] = sc
-        c0 = (i - p) * b
-        pos = c0 % W
-        col = c0
+        if nr == 0 and nb + 1 <= n - p - 1:
+            code = _block_scales(blocks, nb + 1, equilibrate, rs, colmax, False)
+            if code >= 0:
+                st, row = _scale_status(code, nb + 1, b)
+                return st, row, 0.0, 0.0
+            nscaled = nb + 1
+        sc = rs[nb * b + nr]
+        pos = jpos + ((nb - p) * b - j)
+        if pos >= W:
+            pos -= W
         for d in range(w):
             for q in range(b):
-                a = blocks[i, d, r, q] * sc
-                fr[pos, piv] = a
-                if abs(a) > colmax[col]:
-                    colmax[col] = abs(a)
+                fr[pos, piv] = blocks[nb, d, nr, q] * sc
                 pos += 1
                 if pos == W:
                     pos = 0
-                col += 1
-        jpos += 1
-        if jpos == W:
-            jpos = 0
+        nr += 1
+        if nr == b:
+            nr = 0
+            nb += 1
+        # look-ahead: pivot search for column j + 1 before the bulk of the update
+        if j + 1 < J0:
+            best = -1.0
+            pnext = 0
+            for s in range(F):
+                a = abs(fr[npos, s])
+                if a > best:
+                    best = a
+                    pnext = s
+        else:
+            pnext = 0
+        # rank-one update of the rest of the front
+        pos = npos
+        for k in range(2, W):
+            pos += 1
+            if pos == W:
+                pos = 0
+            u = U[j, k]
+            if u != 0.0:
+                for s in range(Fp):
+                    fr[pos, s] -= lrow[s] * u
+        for t in range(kc):
+            u = U[j, W + t]
+            if u != 0.0:
+                for s in range(Fp):
+                    fr[W + t, s] -= lrow[s] * u
+        piv = pnext
+        jpos = npos
 
     # ---------------------------------------------------------------- dense tail
     m = W + kc
@@ -404,23 +455,22 @@ def _factor_kernel(blocks, equilibrate, tol, dense, J0, kl, kr, kc, W, F,
                 pos = 0
         for t in range(kc):
             T[s, W + t] = fr[W + t, s]
-    for row in range(J0 + kl + 1, N - kr):
-        ti = F + row - (J0 + kl + 1)
+    r0 = J0 + kl + 1  # first row not yet used
+    for row in range(r0, N - kr):
         i = row // b
         r = row - i * b
-        mx, sc, bad = _row_scale(blocks, i, r, equilibrate)
-        if bad:
-            return _NONFINITE, row, 0.0, 0.0
-        if mx == 0.0:
-            return _ZERO_ROW, row, 0.0, 0.0
-        rs[row] = sc
+        if i > nscaled:
+            code = _block_scales(blocks, i, equilibrate, rs, colmax, False)
+            if code >= 0:
+                st, rr = _scale_status(code, i, b)
+                return st, rr, 0.0, 0.0
+            nscaled = i
+        ti = F + row - r0
+        sc = rs[row]
         col = (i - p) * b
         for d in range(w):
             for q in range(b):
-                a = blocks[i, d, r, q] * sc
-                T[ti, col - J0] = a
-                if abs(a) > colmax[col]:
-                    colmax[col] = abs(a)
+                T[ti, col - J0] = blocks[i, d, r, q] * sc
                 col += 1
     st, idx, ratio, mr = _dense_lu(T, m, tpiv, colmax, J0, tol)
     if mr < minratio:

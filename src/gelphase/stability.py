@@ -352,41 +352,52 @@ def _bracketed_newton(
     x = np.where(np.isfinite(x) & (x >= lo) & (x <= hi), x, 0.5 * (lo + hi))
     noise = 8.0 * np.finfo(float).eps * np.abs(fscale)
     prev = np.full_like(x, np.inf)
-    active = np.arange(x.size)
+    active: NDArray | None = None  # None: all elements (avoids gathers in the first sweeps)
     for _ in range(maxiter):
-        if active.size == 0:
-            break
-        xa, la, ha = x[active], lo[active], hi[active]
-        f, df = func(xa, *(arg[active] for arg in args))
+        if active is None:
+            xa, la, ha, pa, na, aa = x, lo, hi, prev, noise, args
+        else:
+            if active.size == 0:
+                break
+            xa, la, ha, pa, na = x[active], lo[active], hi[active], prev[active], noise[active]
+            aa = tuple(arg[active] for arg in args)
+        f, df = func(xa, *aa)
         positive = f > 0
         la = np.where(positive, xa, la)
         ha = np.where(positive, ha, xa)
         with np.errstate(divide="ignore", invalid="ignore"):
-            step = f / df
-            xn = xa - step
-            floor = noise[active] / np.abs(df)
+            xn = xa - f / df
+            floor = na / np.abs(df)
         newton = (xn >= la) & (xn <= ha)
         xn = np.where(newton, xn, 0.5 * (la + ha))
         dx = np.abs(xn - xa)
-        tol = rtol * np.abs(xn) + floor + _TINY
-        quadratic = newton & (dx <= 1e-7 * np.abs(xn)) & (dx <= 1e-3 * prev[active])
+        axn = np.abs(xn)
+        tol = rtol * axn + floor + _TINY
+        quadratic = newton & (dx <= 1e-7 * axn) & (dx <= 1e-3 * pa)
         done = (f == 0) | (dx <= tol) | (ha - la <= tol) | quadratic
-        x[active] = np.where(f == 0, xa, xn)
-        lo[active] = la
-        hi[active] = ha
-        prev[active] = dx
-        active = active[~done]
+        xn = np.where(f == 0, xa, xn)
+        if active is None:
+            x, lo, hi, prev = xn, la, ha, dx
+            remaining = np.flatnonzero(~done)
+            active = None if remaining.size == x.size else remaining
+        else:
+            x[active], lo[active], hi[active], prev[active] = xn, la, ha, dx
+            active = active[~done]
     return x
 
 
-def _cubic_largest_root(b2: NDArray, b1: NDArray, b0: NDArray) -> NDArray:
-    """Largest real root of z^3 + b2 z^2 + b1 z + b0 = 0 (Cardano / trigonometric form)."""
+def _cubic_roots(b2: NDArray, b1: NDArray, b0: NDArray) -> tuple[NDArray, NDArray]:
+    """Largest and middle real root of z^3 + b2 z^2 + b1 z + b0 = 0 (Cardano, trigonometric).
+
+    The middle root is NaN where there is only one real root.
+    """
     shift = -b2 / 3.0
     p = b1 - b2 * b2 / 3.0
     q = (2.0 / 27.0) * b2 * b2 * b2 - b2 * b1 / 3.0 + b0
     p3 = p / 3.0
     disc = 0.25 * q * q + p3 * p3 * p3
     t = np.empty_like(q)
+    mid = np.full_like(q, np.nan)
     one = disc > 0
     if np.any(one):  # one real root
         qo, po = q[one], p[one]
@@ -394,12 +405,19 @@ def _cubic_largest_root(b2: NDArray, b1: NDArray, b0: NDArray) -> NDArray:
         with np.errstate(invalid="ignore", divide="ignore"):
             t[one] = np.where(A != 0.0, A - po / (3.0 * A), 0.0)
     three = ~one
-    if np.any(three):  # three real roots: the largest
+    if np.any(three):  # three real roots 2 r cos(theta - 2 pi j/3): j = 0 largest, 1 middle
         r = np.sqrt(-p[three] / 3.0)
         with np.errstate(invalid="ignore", divide="ignore"):
             arg = np.where(r > 0, -0.5 * q[three] / (r * r * r), 0.0)
-        t[three] = 2.0 * r * np.cos(np.arccos(np.clip(arg, -1.0, 1.0)) / 3.0)
-    return t + shift
+        theta = np.arccos(np.clip(arg, -1.0, 1.0)) / 3.0
+        t[three] = 2.0 * r * np.cos(theta)
+        mid[three] = 2.0 * r * np.cos(theta - 2.0 * np.pi / 3.0) + shift[three]
+    return t + shift, mid
+
+
+def _cubic_largest_root(b2: NDArray, b1: NDArray, b0: NDArray) -> NDArray:
+    """Largest real root of z^3 + b2 z^2 + b1 z + b0 = 0."""
+    return _cubic_roots(b2, b1, b0)[0]
 
 
 # ------------------------------------------------------------------- chi-independent maxima
@@ -428,22 +446,44 @@ def _maxima(c1: NDArray, c2: NDArray, a2: NDArray) -> tuple[NDArray, ...]:
         u_q[sel] = (z - 1.0) / aa
         m_q[sel] = -c + (z - 1.0) * (z - 1.0) * (z + 2.0) / aa
 
-    # variational stress: depressed cubic z^3 - a2 c1 z - 2 a2 c2 = 0 for h' = 0, polished;
-    # bracketed Newton for q' = 0 (q' has a single sign change)
+    # variational stress. h' = 0: depressed cubic z^3 - a2 c1 z - 2 a2 c2 = 0 (one positive
+    # root, closed form). q' = 0: z^4 - a2 (c1 - c2) z - 3 a2 c2 = 0 (convex in z > 0, one
+    # positive root), Newton in z from the right, which converges monotonically. Roots with
+    # z - 1 < 1e-3 lose relative accuracy in u = (z - 1)/a2 and are polished in u.
     sel = patterned & (c2 != 0)
     if np.any(sel):
         c, d, aa = c1[sel], c2[sel], a2[sel]
         z = _cubic_largest_root(np.zeros_like(c), -aa * c, -2.0 * aa * d)
-        hi = (np.sqrt(aa * (c + 2.0 * d)) - 1.0) / aa
-        uh = _bracketed_newton(_dh_d2h, np.zeros_like(c), hi, (z - 1.0) / aa, (c, d, aa),
-                               1.0 + aa * (c + 2.0 * d))
+        uh = (z - 1.0) / aa
+        near = z - 1.0 < 1e-3
+        if np.any(near):
+            hi = (np.sqrt(aa[near] * (c[near] + 2.0 * d[near])) - 1.0) / aa[near]
+            uh[near] = _bracketed_newton(
+                _dh_d2h, np.zeros_like(hi), hi, uh[near], (c[near], d[near], aa[near]),
+                1.0 + aa[near] * (c[near] + 2.0 * d[near]),
+            )
         E = 1.0 / (1.0 + aa * uh)
         u_h[sel] = uh
         m[sel] = -uh - E * (c + d * E)
-        hi = (np.cbrt(aa * (c + 2.0 * d)) - 1.0) / aa
-        guess = (np.cbrt(aa * (c + d)) - 1.0) / aa
-        uq = _bracketed_newton(_dq_d2q, np.zeros_like(c), hi, guess, (c, d, aa),
-                               2.0 + 2.0 * aa * (c + 3.0 * d))
+
+        b1 = aa * (c - d)
+        b0 = 3.0 * aa * d
+        # start right of the root, within a factor 2^(1/3): there z^4 >= 2 b1 z and z^4 >= 2 b0
+        zq = np.maximum(np.cbrt(2.0 * np.maximum(b1, 0.0)), np.sqrt(np.sqrt(2.0 * b0)))
+        for _ in range(60):
+            z3 = zq * zq * zq
+            step = (z3 * zq - b1 * zq - b0) / (4.0 * z3 - b1)
+            zq = zq - step
+            if np.all(np.abs(step) <= 4e-16 * zq):
+                break
+        uq = (zq - 1.0) / aa
+        near = zq - 1.0 < 1e-3
+        if np.any(near):
+            hi = (np.cbrt(aa[near] * (c[near] + 2.0 * d[near])) - 1.0) / aa[near]
+            uq[near] = _bracketed_newton(
+                _dq_d2q, np.zeros_like(hi), hi, uq[near], (c[near], d[near], aa[near]),
+                2.0 + 2.0 * aa[near] * (c[near] + 3.0 * d[near]),
+            )
         E = 1.0 / (1.0 + aa * uq)
         u_q[sel] = uq
         m_q[sel] = -2.0 * uq - E * E * (c + d * (2.0 * E - 1.0))
@@ -467,15 +507,17 @@ def _k_star_u(Df, c1, c2, a2, u_q, case) -> NDArray:
         return u
     D, c, d, aa, lo = Df[sel], c1[sel], c2[sel], a2[sel], u_q[sel]
     hi = np.maximum(0.5 * (D + d / 27.0), lo)  # q <= Df - 2u + c2/27
-    guess = np.array(hi)
-    paper = d == 0
-    if np.any(paper):
-        # closed form: 2 z^3 - (Df a^2 + 2) z^2 + c a^2 = 0, z = 1 + a^2 u (largest root)
-        Dp, cp, ap = D[paper], c[paper], aa[paper]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            z = _cubic_largest_root(-(Dp * ap + 2.0) / 2.0, np.zeros_like(Dp), 0.5 * cp * ap)
-            g = np.where(ap > 1e-7, (z - 1.0) / ap, 0.5 * (Dp - cp))
-        guess[paper] = g
+    # paper stress: q = 0 is the cubic 2 z^3 - (Df a^2 + 2) z^2 + c1 a^2 = 0 in z = 1 + a^2 u
+    # (largest root). Variational stress: q = Df - 2u - E^2 (c1 + c2 (2E - 1)); the same cubic
+    # with the effective stiffness c1 + c2 (2E - 1), E taken at the c1 + c2 root, is the guess.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        small = aa <= 1e-7
+        c_eff = c + d
+        for sweep in range(2 if np.any(d != 0) else 1):
+            z = _cubic_largest_root(-(D * aa + 2.0) / 2.0, np.zeros_like(D), 0.5 * c_eff * aa)
+            guess = np.where(small, 0.5 * (D - c_eff), (z - 1.0) / aa)
+            E = 1.0 / (1.0 + aa * np.clip(guess, lo, hi))
+            c_eff = c + d * (2.0 * E - 1.0)
     u[sel] = _bracketed_newton(_q_dq, lo, hi, guess, (D, c, d, aa),
                                np.abs(D) + c + 2.0 * d + 2.0 * hi)
     return u
@@ -506,14 +548,21 @@ def _band_u(Df, c1, c2, a2, u_h, case) -> tuple[NDArray, NDArray]:
     if np.any(general):
         D, c, d, aa, uh = Df[general], c1[general], c2[general], a2[general], u_h[general]
         hi = np.maximum(D, uh)  # h(u) < Df - u
-        u2[general] = _bracketed_newton(_h_dh, uh, hi, hi, (D, c, d, aa), np.abs(D) + c + d + hi)
+        # h = 0 is the cubic z^3 - (1 + Df a^2) z^2 + a^2 c1 z + a^2 c2 = 0 in z = 1 + a^2 u:
+        # its largest root is u2, its middle root u1 (case 2); polished by Newton in u
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z2, z1 = _cubic_roots(-(1.0 + D * aa), aa * c, aa * d)
+            g2 = (z2 - 1.0) / aa
+            g1 = (z1 - 1.0) / aa
+        fscale = np.abs(D) + c + d + hi
+        u2[general] = _bracketed_newton(_h_dh, uh, hi, g2, (D, c, d, aa), fscale)
         second = case[general] == 2
         lower = np.zeros_like(D)
         if np.any(second):
             s = second
             lower[s] = _bracketed_newton(
-                _neg_h_dh, np.zeros_like(D[s]), uh[s], np.zeros_like(D[s]),
-                (D[s], c[s], d[s], aa[s]), np.abs(D[s]) + c[s] + d[s] + uh[s],
+                _neg_h_dh, np.zeros_like(D[s]), uh[s], g1[s], (D[s], c[s], d[s], aa[s]),
+                fscale[s],
             )
         u1[general] = lower
     return u1, u2

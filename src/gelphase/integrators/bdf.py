@@ -28,6 +28,7 @@ from __future__ import annotations
 import time
 from typing import Any, ClassVar
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -81,6 +82,44 @@ class _SparseLU:
 
     def solve(self, rhs: NDArray) -> NDArray:
         return self._lu.solve(rhs)
+
+
+@numba.njit(cache=True)
+def _newton_residual(f, psi, d, b, c, c_lu, out):
+    """Newton right-hand side: ``c f - psi - d`` on phi rows, ``c_lu f`` on algebraic rows."""
+    for j in range(f.size):
+        if j % b == 0:
+            out[j] = c * f[j] - psi[j] - d[j]
+        else:
+            out[j] = c_lu * f[j]
+
+
+@numba.njit(cache=True)
+def _apply_correction(y, d, dy, scale, b, factor):
+    """y += dy, d += dy (phi rows damped by ``factor``); returns (norm of dy, phi admissible)."""
+    acc = 0.0
+    ok = True
+    for j in range(y.size):
+        step = dy[j]
+        if j % b == 0:
+            step *= factor
+        y[j] += step
+        d[j] += step
+        acc += (step / scale[j]) ** 2
+        if j % b == 0 and not (0.0 < y[j] < 1.0):
+            ok = False
+    norm = np.sqrt(acc / y.size)
+    if not np.isfinite(norm):
+        ok = False
+    return norm, ok
+
+
+@numba.njit(cache=True)
+def _phi_in_range(y, b):
+    for j in range(0, y.size, b):
+        if not (0.0 < y[j] < 1.0):
+            return False
+    return True
 
 
 def _factorise(blocks: NDArray, method: str):
@@ -170,6 +209,7 @@ class BDFIntegrator(Integrator):
         self.jac_age = 0
         self.lu = None
         self.c_lu = np.nan
+        self._rate = 1.0
 
     # ------------------------------------------------------------------ plumbing
     def _rhs(self, y: NDArray) -> NDArray:
@@ -185,6 +225,7 @@ class BDFIntegrator(Integrator):
         a[:, BLOCK_HALF_BANDWIDTH, self._diag_index, self._diag_index] += self._mass[: self._b]
         self.lu = _factorise(a, self.linear_solver)
         self.c_lu = c
+        self._rate = 1.0
         self.stats.factorizations += 1
 
     def _norm(self, x: NDArray) -> float:
@@ -203,37 +244,42 @@ class BDFIntegrator(Integrator):
 
     # ------------------------------------------------------------------ stepping
     def _newton(self, y_pred: NDArray, c: float, psi: NDArray, scale: NDArray):
-        """Solve ``M (psi + d) = c f(y_pred + d)`` by modified Newton; returns (ok, y, d)."""
+        """Solve ``M (psi + d) = c f(y_pred + d)`` by modified Newton; returns (ok, y, d).
+
+        Convergence test of CVODE/IDA: the iteration stops when ``|dy| min(1, rate)`` is
+        below the tolerance, with the convergence rate carried over from earlier steps, so
+        a good predictor with a fresh matrix converges in one iteration.
+        """
         d = np.zeros_like(y_pred)
         y = y_pred.copy()
-        dy_norm_old = None
-        mpsi = self._mass * psi
-        ratio = self.c_lu / c
+        r = np.empty_like(y_pred)
+        if not _phi_in_range(y, self._b):
+            return False, y, d
+        # the differential correction of a stale factorisation (c_lu != c) is damped
+        factor = 2.0 / (1.0 + c / self.c_lu)
+        rate = self._rate
+        dy_norm_old = 0.0
         for k in range(NEWTON_MAXITER):
-            phi = y[:: self._b]
-            if not (np.all(phi > 0.0) and np.all(phi < 1.0)):
-                return False, y, d
             f = self._rhs(y)
-            # differential rows: c f - M (psi + d); algebraic rows: scaled by the factorised c
-            r = np.where(self._diff, c * f - mpsi - self._mass * d, self.c_lu * f)
+            _newton_residual(f, psi, d, self._b, c, self.c_lu, r)
             dy = self.lu.solve(r)
-            if ratio != 1.0:
-                dy[self._diff] *= 2.0 / (1.0 + 1.0 / ratio)
             self.stats.newton_iterations += 1
-            if not np.all(np.isfinite(dy)):
+            dy_norm, ok = _apply_correction(y, d, dy, scale, self._b, factor)
+            if not ok:  # non-finite correction or phi outside (0, 1)
                 return False, y, d
-            dy_norm = float(np.sqrt(np.mean((dy / scale) ** 2)))
-            rate = None if dy_norm_old is None else dy_norm / dy_norm_old
-            if rate is not None and (
-                rate >= 1.0
-                or rate ** (NEWTON_MAXITER - k) / (1.0 - rate) * dy_norm > self.newton_tol
-            ):
-                return False, y, d
-            y += dy
-            d += dy
-            if dy_norm == 0.0 or (rate is not None and rate / (1.0 - rate) * dy_norm < self.newton_tol):
+            if k > 0:
+                rate = max(0.3 * rate, dy_norm / dy_norm_old)
+            if dy_norm * min(1.0, rate) <= self.newton_tol:
+                self._rate = rate
                 return True, y, d
+            if k > 0:
+                observed = dy_norm / dy_norm_old
+                remaining = NEWTON_MAXITER - 1 - k
+                # diverging, or predicted not to converge in the iterations left
+                if observed >= 1.0 or dy_norm * observed**remaining / (1.0 - observed) > self.newton_tol * 10:
+                    break
             dy_norm_old = dy_norm
+        self._rate = rate
         return False, y, d
 
     def _reject(self, factor: float) -> None:

@@ -77,6 +77,8 @@ __all__ = ["IDAIntegrator", "jacobian_pattern"]
 
 #: IDA return flags for a successful one-step call (success, tstop reached)
 _IDA_SUCCESS, _IDA_TSTOP_RETURN = 0, 1
+#: accepted steps shorter than this times |t| end the integration (step size underflow)
+_UNDERFLOW = 16.0 * np.finfo(float).eps
 
 
 # --------------------------------------------------------------------------- sparsity
@@ -368,6 +370,10 @@ class IDAIntegrator(Integrator):
     max_check_failures : int
         Rejections by ``check`` without five accepted steps in between before
         :class:`IntegrationError` is raised.
+    stop_at_outputs : bool
+        False (default): IDA steps past an output time and interpolates its BDF polynomial
+        there, so the step sequence does not depend on the output times. True: every output
+        time is an IDA stop time (``IDASetStopTime``) and a step ends on it.
 
     Raises
     ------
@@ -415,6 +421,7 @@ class IDAIntegrator(Integrator):
         nthreads: int = 1,
         suppress_alg: bool = True,
         max_check_failures: int = 10,
+        stop_at_outputs: bool = False,
     ) -> None:
         super().__init__(
             disc, t0, y0, rtol=rtol, atol=atol, max_step=max_step, first_step=first_step, check=check
@@ -434,6 +441,7 @@ class IDAIntegrator(Integrator):
         self.nthreads = int(nthreads)
         self.suppress_alg = bool(suppress_alg)
         self.max_check_failures = int(max_check_failures)
+        self.stop_at_outputs = bool(stop_at_outputs)
 
         self._b = b
         self._pattern = jacobian_pattern(disc)
@@ -452,6 +460,8 @@ class IDAIntegrator(Integrator):
         self._callback_error: BaseException | None = None
         self._native: _IDAMemory | None = None
         self._solver: _SksundaeIDA | None = None
+        #: last step accepted by IDA and check(): (t, y, yp); may lie beyond the output time
+        self._accepted: tuple[float, NDArray, NDArray] = (self.t, self.y, self.yp)
         self._start(self.t, self.y, self.yp, first_step)
 
     # ------------------------------------------------------------- IDA callbacks
@@ -634,7 +644,11 @@ class IDAIntegrator(Integrator):
         return IntegrationError(t, h, reason)
 
     def advance(self, t_out: float) -> NDArray[np.float64]:
-        """Integrate to ``t_out`` and return the state there (IDA stops exactly at t_out).
+        """Integrate to ``t_out`` and return the state there.
+
+        The state is IDA's interpolant of phi at ``t_out`` (``IDA_NORMAL``) with the algebraic
+        fields solved for it, or with ``stop_at_outputs`` the solution of a step ending at
+        ``t_out`` (``IDASetStopTime``).
 
         Parameters
         ----------
@@ -667,48 +681,81 @@ class IDAIntegrator(Integrator):
         return self.y.copy()
 
     def _run(self, t_out: float) -> None:
-        solver = self._solver
-        assert solver is not None
-        t_prev, y_prev, yp_prev = self.t, self.y, self.yp
+        """Step IDA one step at a time past (or, with ``stop_at_outputs``, to) ``t_out``.
+
+        On failure the integrator keeps the last accepted step as its state.
+        """
         rejections = 0  # rejections by check() since the step size last settled
         settled = 0  # accepted steps since the last rejection
         steps = 0
-        while True:
-            if steps >= self.max_steps:
-                raise IntegrationError(
-                    t_prev, self._h_last, f"maximum number of steps ({self.max_steps}) reached before t = {t_out:g}"
-                )
-            result = solver.step(t_out, method="onestep", tstop=t_out)
-            self._raise_callback_error()
-            if result.status not in (_IDA_SUCCESS, _IDA_TSTOP_RETURN):
-                self.t, self.y, self.yp = t_prev, y_prev, yp_prev
-                raise self._failure(t_prev, result)
-            steps += 1
-            self._own["steps"] += 1
-            t_new = float(result.t)
-            y_new = np.asarray(result.y, dtype=float).reshape(-1)
-            yp_new = np.asarray(result.yp, dtype=float).reshape(-1)
-            h = self._native.last_step() if self._native is not None else t_new - t_prev
-            if math.isfinite(h) and h > 0.0:
-                self._h_last = h
-            message = self._inadmissible(y_new)
-            if message is not None:
-                rejections += 1
-                if rejections > self.max_check_failures:
-                    self.t, self.y, self.yp = t_prev, y_prev, yp_prev
-                    raise IntegrationError(t_prev, self._h_last, f"state check failed: {message}")
-                settled = 0
-                self._base.failed_steps += 1
-                self._base.steps -= 1  # the rejected step was accepted by IDA
-                self._h_last *= 0.25
-                self._start(t_prev, y_prev, yp_prev, self._h_last)
+        tstop = t_out if self.stop_at_outputs else None
+        try:
+            while self._accepted[0] < t_out:
+                t_acc, y_acc, yp_acc = self._accepted
+                if steps >= self.max_steps:
+                    raise IntegrationError(
+                        t_acc,
+                        self._h_last,
+                        f"maximum number of steps ({self.max_steps}) reached before t = {t_out:g}",
+                    )
                 solver = self._solver
                 assert solver is not None
-                continue
-            settled += 1
-            if settled >= self._SETTLE_STEPS:
-                rejections = 0
-            t_prev, y_prev, yp_prev = t_new, y_new, yp_new
-            if result.status == _IDA_TSTOP_RETURN or t_new >= t_out:
-                break
-        self.t, self.y, self.yp = t_out, y_prev, yp_prev
+                result = solver.step(t_out, method="onestep", tstop=tstop)
+                self._raise_callback_error()
+                if result.status not in (_IDA_SUCCESS, _IDA_TSTOP_RETURN):
+                    raise self._failure(t_acc, result)
+                steps += 1
+                self._own["steps"] += 1
+                t_new = float(result.t)
+                y_new = np.asarray(result.y, dtype=float).reshape(-1)
+                yp_new = np.asarray(result.yp, dtype=float).reshape(-1)
+                h = self._native.last_step() if self._native is not None else t_new - t_acc
+                if math.isfinite(h) and h > 0.0:
+                    self._h_last = h
+                message = self._inadmissible(y_new)
+                if message is not None:
+                    rejections += 1
+                    if rejections > self.max_check_failures:
+                        raise IntegrationError(t_acc, self._h_last, f"state check failed: {message}")
+                    settled = 0
+                    self._base.failed_steps += 1
+                    self._base.steps -= 1  # the rejected step was accepted by IDA
+                    self._h_last *= 0.25
+                    self._start(t_acc, y_acc, yp_acc, self._h_last)
+                    continue
+                settled += 1
+                if settled >= self._SETTLE_STEPS:
+                    rejections = 0
+                self._accepted = (t_new, y_new, yp_new)
+                if result.status == _IDA_TSTOP_RETURN:
+                    self._accepted = (t_out, y_new, yp_new)  # IDA returned y(tstop) exactly
+                    break
+                if t_new < t_out and self._h_last <= _UNDERFLOW * abs(t_new):
+                    raise IntegrationError(
+                        t_new,
+                        self._h_last,
+                        "step size underflow: the step is below the round-off of t "
+                        "(the solution cannot be continued, e.g. a state leaves its domain)",
+                    )
+        except BaseException:
+            self.t, self.y, self.yp = self._accepted
+            raise
+        t_acc, y_acc, yp_acc = self._accepted
+        if t_acc == t_out:
+            self.t, self.y, self.yp = t_out, y_acc, yp_acc
+            return
+        # IDA has stepped past t_out: interpolate its BDF polynomial (no further step)
+        solver = self._solver
+        assert solver is not None
+        result = solver.step(t_out, method="normal")
+        self._raise_callback_error()
+        if result.status != _IDA_SUCCESS:  # pragma: no cover - t_out lies in the last step
+            self.t, self.y, self.yp = self._accepted
+            raise self._failure(t_acc, result)
+        self.t = t_out
+        self.y = np.asarray(result.y, dtype=float).reshape(-1)
+        self.yp = np.asarray(result.yp, dtype=float).reshape(-1)
+        if self._algebraic:
+            # the interpolant of the algebraic fields is not error-controlled: solve them for
+            # the interpolated phi so that the output state is consistent
+            self.y = self.disc.consistent_state(self.y[:: self._b])
