@@ -85,8 +85,42 @@ def compare(name: str, solvers: list[str], rtol: float, atol: float) -> None:
         cs = ", ".join(str(counts[t]) for t in sorted(counts) if t >= 100)
         print(f"{solver:>6} {wall:9.2f} {st.steps:7d} {st.failed_steps:7d} {st.jacobians:6d} "
               f"{st.factorizations:6d} {st.rhs_calls:7d} {st.newton_iterations:7d} {err:9.2e}  {cs}")
+        if solver == "bdf":
+            floor = kernel_floor(disc, y0, st)
+            print(f"{'':>6} floor of the bdf run (its counts x kernel costs measured now): "
+                  f"{floor['total']:.2f} s = LU {floor['lu']:.2f} + Newton solves {floor['solve']:.2f} "
+                  f"+ residuals {floor['rhs']:.2f} + Jacobians {floor['jac']:.2f}; "
+                  f"the rest ({wall - floor['total']:.2f} s) is integrator overhead")
     if "bdf" in walls and "ida" in walls:
         print(f"ratio ida / bdf wall time: {walls['ida'] / walls['bdf']:.1f}x")
+
+
+def kernel_floor(disc, y0, st) -> dict[str, float]:
+    """Cost of the kernels alone for the counts of a run: the floor of any BDF on them."""
+    from gelphase.linalg import CyclicBlockBandedLU
+
+    b = disc.n_fields
+    A = -10.0 * disc.jacobian(y0)
+    A[:, 2, np.arange(b), np.arange(b)] += disc.mass_diagonal[:b]
+    reps = max(3, 200000 // disc.size)
+
+    def timed(fn):
+        fn()
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            fn()
+        return (time.perf_counter() - t0) / reps
+
+    lu = CyclicBlockBandedLU(A)
+    r = np.ones(disc.size)
+    costs = {
+        "lu": timed(lambda: CyclicBlockBandedLU(A)) * st.factorizations,
+        "solve": timed(lambda: lu.solve(r)) * st.newton_iterations,
+        "rhs": timed(lambda: disc.rhs(y0)) * st.rhs_calls,
+        "jac": timed(lambda: disc.jacobian(y0)) * st.jacobians,
+    }
+    costs["total"] = sum(costs.values())
+    return costs
 
 
 def scaling() -> None:

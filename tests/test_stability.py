@@ -431,3 +431,28 @@ def test_phase_diagram_stiffness_cut():
     assert np.all(np.diff(ds["chi_spinodal_macro"].values) > 0)
     with pytest.raises(ParameterError):
         st.phase_diagram(G=g, K=0.1, chi=2.5, phi_mean=0.4, K_over_G=1.0)
+
+
+@pytest.mark.parametrize("flux,stress", COMBOS)
+def test_growth_rate_matches_the_simulators_discretisation(flux, stress):
+    """The simulator's semi-discrete right-hand side linearises to growth_rate (to O((k dx)^2))."""
+    from gelphase.discretisation import Discretisation
+    from gelphase.grid import PeriodicGrid
+
+    rng = np.random.default_rng(19)
+    N = 128  # grid points per wavelength: (k dx)^2 = 2.4e-3
+    for _ in range(4):
+        p = Parameters(rng.uniform(0.2, 0.8), rng.uniform(1.5, 3.5), rng.uniform(0.005, 0.2),
+                       rng.uniform(0.0, 0.2), rng.choice([0.0, rng.uniform(0.5, 4.0)]),
+                       rng.uniform(0.5, 1.0), flux, stress)
+        k = rng.uniform(0.2, 1.2)
+        L = 2 * np.pi / k
+        disc = Discretisation(p, PeriodicGrid(L=L, dx=L / N))
+        x = np.arange(N) * L / N
+        eps = 1e-5
+        proj = [2 / N * np.sum(disc.phi_dot(p.phi_mean + sgn * eps * np.cos(k * x))
+                               * np.cos(k * x)) for sgn in (1, -1)]
+        s_num = (proj[0] - proj[1]) / (2 * eps)
+        s = st.growth_rate(k, p)
+        scale = st.dispersion_coefficients(p).prefactor * k**2 * (abs(p.chi) + k**2 + 1)
+        assert s_num == pytest.approx(s, rel=2e-3, abs=2e-3 * scale), p

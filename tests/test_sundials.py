@@ -108,12 +108,24 @@ def test_outputs_exactly_at_requested_times():
         y_many = many.advance(float(t))
         assert many.t == float(t)
     assert one.t == 80.0
-    assert np.abs(y_one - y_many).max() < 1e-5
-    # the algebraic fields stay consistent with phi
-    b = disc.n_fields
-    assert np.abs(disc.rhs(y_many)[~disc.differential]).max() < 1e-6
-    assert np.allclose(y_many, disc.consistent_state(y_many[::b]), atol=1e-6)
+    # interpolated output: the steps do not depend on the output times
+    assert np.array_equal(y_one, y_many)
+    assert one.stats.steps == many.stats.steps
+    # the algebraic fields of the output are consistent with phi
+    assert np.abs(disc.rhs(y_many)[~disc.differential]).max() < 1e-12
     assert many.advance(80.0) is not y_many and many.t == 80.0
+
+
+def test_stop_at_outputs_ends_steps_on_output_times():
+    disc = make_disc(ell=2.0, L=50.0)
+    y0 = noisy_state(disc)
+    ref = IDAIntegrator(disc, 0.0, y0, rtol=1e-8, atol=1e-10).advance(80.0)
+    ida = IDAIntegrator(disc, 0.0, y0, rtol=1e-8, atol=1e-10, stop_at_outputs=True)
+    for t in np.linspace(2.5, 80.0, 7):
+        y = ida.advance(float(t))
+        assert ida.t == float(t) and ida._accepted[0] == float(t)
+    assert np.abs(y - ref).max() < 1e-5
+    assert np.abs(disc.rhs(y)[~disc.differential]).max() < 1e-7
 
 
 def test_stats_are_filled():

@@ -174,17 +174,18 @@ _BIG = np.finfo(np.float64).max
 
 
 @numba.njit(**_JIT)
-def _block_scales(blocks, i, equilibrate, rs, colmax, wrap):
+def _block_scales(blocks, i, equilibrate, rs, colmax, wrap, mx):
     """Row scales of block row i (into rs) and their columns' contribution to colmax.
 
-    Returns -1, or ``r`` for the first row with a non-finite entry, or ``b + r`` for the
+    ``mx`` is scratch of length b. Returns -1, or ``r`` for the first row with a non-finite entry, or ``b + r`` for the
     first identically zero row of the block.
     """
     n = blocks.shape[0]
     w = blocks.shape[1]
     b = blocks.shape[2]
     p = (w - 1) // 2
-    mx = np.zeros(b)
+    for r in range(b):
+        mx[r] = 0.0
     bad = -1
     for d in range(w):
         for r in range(b):
@@ -275,6 +276,7 @@ def _factor_kernel(blocks, equilibrate, tol, dense, J0, kl, kr, kc, W, F,
     p = (w - 1) // 2
     N = n * b
     Fp = fr.shape[1]
+    mxb = np.empty(b)
     for c in range(N):
         colmax[c] = 0.0
 
@@ -284,7 +286,7 @@ def _factor_kernel(blocks, equilibrate, tol, dense, J0, kl, kr, kc, W, F,
             for c in range(m):
                 T[i, c] = 0.0
         for i in range(n):
-            code = _block_scales(blocks, i, equilibrate, rs, colmax, True)
+            code = _block_scales(blocks, i, equilibrate, rs, colmax, True, mxb)
             if code >= 0:
                 st, row = _scale_status(code, i, b)
                 return st, row, 0.0, 0.0
@@ -310,7 +312,7 @@ def _factor_kernel(blocks, equilibrate, tol, dense, J0, kl, kr, kc, W, F,
     # in slots kl+1..F-1
     for ii in range(2 * p + 1):
         i = ii if ii <= p else n - p + (ii - p - 1)
-        code = _block_scales(blocks, i, equilibrate, rs, colmax, True)
+        code = _block_scales(blocks, i, equilibrate, rs, colmax, True, mxb)
         if code >= 0:
             st, row = _scale_status(code, i, b)
             return st, row, 0.0, 0.0
@@ -329,7 +331,7 @@ def _factor_kernel(blocks, equilibrate, tol, dense, J0, kl, kr, kc, W, F,
                     fr[pos, s] += blocks[i, d, r, q] * sc
     # block row p+1 supplies the first entering rows; every later band block row is scaled
     # (and enters colmax) one block ahead of its first row entering the front
-    code = _block_scales(blocks, p + 1, equilibrate, rs, colmax, False)
+    code = _block_scales(blocks, p + 1, equilibrate, rs, colmax, False, mxb)
     if code >= 0:
         st, row = _scale_status(code, p + 1, b)
         return st, row, 0.0, 0.0
@@ -393,7 +395,7 @@ def _factor_kernel(blocks, equilibrate, tol, dense, J0, kl, kr, kc, W, F,
         for pp in range(W + kc):
             fr[pp, piv] = 0.0
         if nr == 0 and nb + 1 <= n - p - 1:
-            code = _block_scales(blocks, nb + 1, equilibrate, rs, colmax, False)
+            code = _block_scales(blocks, nb + 1, equilibrate, rs, colmax, False, mxb)
             if code >= 0:
                 st, row = _scale_status(code, nb + 1, b)
                 return st, row, 0.0, 0.0
@@ -460,7 +462,7 @@ def _factor_kernel(blocks, equilibrate, tol, dense, J0, kl, kr, kc, W, F,
         i = row // b
         r = row - i * b
         if i > nscaled:
-            code = _block_scales(blocks, i, equilibrate, rs, colmax, False)
+            code = _block_scales(blocks, i, equilibrate, rs, colmax, False, mxb)
             if code >= 0:
                 st, rr = _scale_status(code, i, b)
                 return st, rr, 0.0, 0.0

@@ -72,9 +72,12 @@ Performance
 Everything is evaluated with closed forms (quadratics and cubics) or with a vectorised,
 bracketed Newton iteration on monotone/unimodal functions; there are no Python loops over
 parameter points. Measured on one core (``benchmarks/bench_stability.py``): a full
-:func:`phase_diagram` of :math:`10^6` points takes about 0.25 s with the paper stress and
-about 0.6 s with the variational stress, 20-70 times faster than a brute-force scan of
-:math:`s(k)` on a 400-point :math:`k` grid (which is also far less accurate).
+:func:`phase_diagram` of :math:`10^6` points (every variable) takes about 0.16 s with the paper
+stress and about 0.3 s with the variational stress, 12-35 times faster than a brute-force scan
+of :math:`s(k)` on a 400-point :math:`k` grid, which is also far less accurate (its
+:math:`k_*` is off by up to :math:`3\times 10^{-3}` and it misses narrow bands). For
+:math:`10^6` scattered (not gridded) points each function takes 0.1-0.3 s (paper stress) or
+0.25-0.6 s (variational stress).
 """
 
 from __future__ import annotations
@@ -513,7 +516,7 @@ def _k_star_u(Df, c1, c2, a2, u_q, case) -> NDArray:
     with np.errstate(divide="ignore", invalid="ignore"):
         small = aa <= 1e-7
         c_eff = c + d
-        for sweep in range(2 if np.any(d != 0) else 1):
+        for _ in range(2 if np.any(d != 0) else 1):
             z = _cubic_largest_root(-(D * aa + 2.0) / 2.0, np.zeros_like(D), 0.5 * c_eff * aa)
             guess = np.where(small, 0.5 * (D - c_eff), (z - 1.0) / aa)
             E = 1.0 / (1.0 + aa * np.clip(guess, lo, hi))
@@ -698,7 +701,7 @@ def has_patterned_spinodal(params: ParamsLike = None, **kwargs: Any) -> NDArray:
     -------
     numpy.ndarray of bool
     """
-    v = _resolve(params, {k: x for k, x in kwargs.items()}, ("phi_mean",))
+    v = _resolve(params, kwargs, ("phi_mean",))
     c1, c2, a2, _ = _elastic(v)
     return _scalarise(np.asarray(a2 * (c1 + 2.0 * c2) > 1.0))
 
@@ -828,7 +831,7 @@ def chi_spinodal_patterned(params: ParamsLike = None, **kwargs: Any) -> NDArray:
 
 
 def chi_local_maximum(params: ParamsLike = None, **kwargs: Any) -> NDArray:
-    r"""Boundary between cases 4 and 3: the :math:`\chi` above which :math:`s(k)` has a local maximum.
+    r"""Boundary between cases 4 and 3: above this :math:`\chi`, :math:`s(k)` has a local maximum.
 
     :math:`\max_u q(u) = 0` with :math:`q = \mathrm ds/\mathrm du / C`. For the paper stress
     with :math:`a^2c_1 > 1`: :math:`z^3 = a^2c_1`,
@@ -868,7 +871,7 @@ def _unit_stiffness(v: dict, K_over_G: ArrayLike) -> tuple[NDArray, NDArray, NDA
 def stiffness_spinodal_macroscopic(
     params: ParamsLike = None, *, K_over_G: ArrayLike = 1.0, **kwargs: Any
 ) -> NDArray:
-    r"""Shear modulus :math:`G` (with :math:`K = ` ``K_over_G`` :math:`G`) on the macroscopic spinodal.
+    r"""Shear modulus :math:`G` on the macroscopic spinodal (:math:`K =` ``K_over_G`` :math:`G`).
 
     Solves :math:`\Delta f = c_1 + c_2` for the stiffness at given :math:`\chi`:
     :math:`G = \Delta f/(c_1' + c_2')` with the stiffnesses per unit :math:`G`. NaN where
@@ -899,7 +902,7 @@ def stiffness_spinodal_macroscopic(
 def stiffness_spinodal_patterned(
     params: ParamsLike = None, *, K_over_G: ArrayLike = 1.0, **kwargs: Any
 ) -> NDArray:
-    r"""Shear modulus :math:`G` (with :math:`K = ` ``K_over_G`` :math:`G`) on the patterned spinodal.
+    r"""Shear modulus :math:`G` on the patterned spinodal (:math:`K =` ``K_over_G`` :math:`G`).
 
     The boundary of the unstable region at given :math:`\chi`: unstable (case 1 or 2) for
     smaller :math:`G`. At the tangency :math:`h = h' = 0`; with :math:`z = 1 + a^2u` and
@@ -979,8 +982,10 @@ def phase_diagram(
 
     Notes
     -----
-    A grid of :math:`10^6` points takes about 0.25 s (paper stress) and about 0.6 s
-    (variational stress) on one core; see ``benchmarks/bench_stability.py``.
+    A grid of :math:`10^6` points takes about 0.16 s (paper stress) and about 0.3 s
+    (variational stress) on one core, 12-35 times less than a 400-point brute-force scan of
+    :math:`s(k)`; see ``benchmarks/bench_stability.py``. The chi-independent maxima are
+    computed once per point of the grid without the ``chi`` dimension.
     """
     base: dict[str, Any] = {}
     if isinstance(params, Parameters):

@@ -327,7 +327,7 @@ def figure3_local_lsa(
         axA.set_xlabel(r"mean network fraction $\bar\phi$")
         axA.set_ylabel(r"interaction parameter $\chi$")
         axA.text(0.5, 0.92, "unstable", transform=axA.transAxes, ha="center", fontsize=7)
-        axA.text(0.5, 0.06, "stable", transform=axA.transAxes, ha="center", fontsize=7)
+        axA.text(0.04, 0.06, "stable", transform=axA.transAxes, ha="left", fontsize=7)
         axA.legend(loc="lower right", frameon=False)
         if len(nonzero):
             _add_colorbar(fig, axA, "Greys", nonzero, 0.95, 0.4, r"$G = K$")

@@ -9,7 +9,7 @@
 
 with the variable-order variable-step BDF method of SUNDIALS IDA, the analytic Jacobian of
 :meth:`~gelphase.discretisation.Discretisation.jacobian` and the sparse direct solver
-SuperLU_MT on its exact sparsity pattern.
+SuperLU_MT on its structural sparsity pattern.
 
 Linear solver
 -------------
@@ -17,34 +17,45 @@ The iteration matrix ``c_j M - df/dy`` is cyclic block-banded (block half-bandwi
 periodic corner blocks). scikit-sundae offers dense, band (SUNDIALS or LAPACK), sparse
 (SuperLU_MT) and matrix-free Krylov solvers. Only the sparse solver can take the analytic
 Jacobian at large N: the band and dense solvers hand a user Jacobian a dense ``(n, n)``
-template (115 GB at N = 40,000 with three fields), and covering the periodic corners with a
-band in the natural ordering makes it dense anyway. The sparse pattern is the structural
-pattern of the analytic Jacobian (23 entries per grid point for three fields instead of the
-45 of full blocks); SuperLU_MT orders it with COLAMD and factorises it with partial
-pivoting. ``docs/numerics.md`` lists the timings measured for the alternatives.
+template (115 GB at N = 40,000 with three fields), and a band covering the periodic corners in
+the natural ordering is the whole matrix. The sparse pattern is the structural pattern of the
+analytic Jacobian (23 entries per grid point for three fields instead of the 45 of full
+blocks); SuperLU_MT orders it with COLAMD and factorises it with partial pivoting.
+``docs/numerics.md`` lists the timings measured for the alternatives.
 
-Error test and admissibility
-----------------------------
-The phi unknowns are the differential components (``IDASetId``); when the IDA memory can be
-reached (see below) the algebraic fields are excluded from the local error test
-(``IDASetSuppressAlg``), as in gelphase's own BDF integrator; they still enter the Newton
-convergence test with the same ``rtol``/``atol``. ``phi > 0`` is an IDA inequality constraint,
-so a step whose corrected phi is not positive is retried with a smaller step. scikit-sundae
-1.2 ignores the return value of the residual function (a positive "recoverable" return cannot
-be passed on), so a residual evaluated at a phi outside (0, 1) is filled with NaN instead:
-the Newton iteration cannot converge, and IDA retries the step with a smaller step size. The
-``check(y)`` callback runs on every accepted step; when it rejects a state, IDA is restarted
-from the last accepted state with a quarter of the step size.
+Start, output, error test and admissibility
+-------------------------------------------
+``y'(t0)`` is ``f_phi(y0)`` on phi and 0 on the algebraic fields; ``IDACalcIC``
+(``IDA_YA_YDP_INIT``) then polishes this consistent start with one Newton iteration (which
+also factorises the matrix once: a SuperLU_MT solver that was never factorised crashes when it
+is freed). IDA steps past an output time and interpolates there, the algebraic fields of the
+output being solved for the interpolated phi (or, with ``stop_at_outputs``, a step ends on
+each output time). The phi unknowns are the differential components (``IDASetId``); when the
+IDA memory can be reached (see below) the algebraic fields are excluded from the local error
+test (``IDASetSuppressAlg``), as in gelphase's own BDF integrator, and ``phi > 0`` is an IDA
+inequality constraint (``IDASetConstraints``). Both still enter the Newton convergence test
+with the same ``rtol``/``atol``. scikit-sundae 1.2 ignores the return value of the residual
+function, so a "recoverable error" return cannot reach IDA: a residual evaluated at a phi
+outside (0, 1) is filled with NaN instead, the Newton iteration cannot converge, and IDA
+retries the step with a smaller step size. Every accepted step is checked (phi in (0, 1),
+then ``check(y)``); a rejected one restarts IDA from the last accepted state with a quarter of
+the step size. An exception raised inside the residual or the Jacobian is kept, the
+callback returns NaN, and the exception is raised again once IDA has returned.
 
 Counters
 --------
 scikit-sundae exposes only the residual and Jacobian counts of IDA. On CPython/Linux with a
 scikit-sundae release whose solver object has been verified (1.2.x), the integrator reads
-the IDA memory pointer of the scikit-sundae solver and calls the SUNDIALS library that
-scikit-sundae loaded for the remaining counters (steps, error test and nonlinear failures,
-Newton iterations, linear setups), the step size, ``IDASetSuppressAlg`` and an error handler
-that captures IDA's messages. Elsewhere it counts steps, residual and Jacobian calls itself,
-includes the algebraic fields in the error test and leaves the failure counters at zero.
+the IDA memory pointer of the scikit-sundae solver (checked against the context it must
+contain) and calls the SUNDIALS library that scikit-sundae loaded for the remaining counters
+(steps, error test and nonlinear failures, Newton iterations, linear setups), the step size,
+``IDASetSuppressAlg``, ``IDASetConstraints`` and an error handler that keeps IDA's messages.
+Elsewhere it counts steps, residual and Jacobian calls itself (Newton iterations = residual
+calls, factorisations = Jacobians, failed steps = step attempts - accepted steps), leaves the
+error-test and Newton failure counters at zero, keeps the algebraic fields in the error test
+and sets the ``phi > 0`` constraint only for ``ell = 0`` (scikit-sundae 1.2 leaves the
+constraint entries it is not given uninitialised, so a constraint on phi alone cannot be
+passed through it when there are algebraic fields).
 """
 
 from __future__ import annotations
@@ -54,7 +65,6 @@ import math
 import sys
 import time
 import warnings
-from collections.abc import Callable
 from typing import Any, ClassVar
 
 import numpy as np
@@ -118,6 +128,9 @@ def jacobian_pattern(disc: Discretisation, samples: int = 2, seed: int = 0) -> s
     pattern = pattern.tocsc()
     pattern.data[:] = 1.0
     pattern.sort_indices()
+    # SUNDIALS is built with 32-bit indices here (scikit-sundae copies them without casting)
+    pattern.indices = pattern.indices.astype(np.int32, copy=False)
+    pattern.indptr = pattern.indptr.astype(np.int32, copy=False)
     return pattern
 
 
@@ -424,7 +437,8 @@ class IDAIntegrator(Integrator):
         stop_at_outputs: bool = False,
     ) -> None:
         super().__init__(
-            disc, t0, y0, rtol=rtol, atol=atol, max_step=max_step, first_step=first_step, check=check
+            disc, t0, y0, rtol=rtol, atol=atol, max_step=max_step, first_step=first_step,
+            check=check,
         )
         if self.y.shape != (disc.size,):
             raise ValueError(f"y0 has shape {self.y.shape}, expected ({disc.size},)")
@@ -458,8 +472,8 @@ class IDAIntegrator(Integrator):
         self._base = IntegratorStats()  # counters of finished IDA runs (before restarts)
         self._h_last = 0.0
         self._callback_error: BaseException | None = None
+        self._solver: _SksundaeIDA | None = None  # freed before the error handler of _native
         self._native: _IDAMemory | None = None
-        self._solver: _SksundaeIDA | None = None
         #: last step accepted by IDA and check(): (t, y, yp); may lie beyond the output time
         self._accepted: tuple[float, NDArray, NDArray] = (self.t, self.y, self.yp)
         self._start(self.t, self.y, self.yp, first_step)
@@ -510,7 +524,7 @@ class IDAIntegrator(Integrator):
 
     # ------------------------------------------------------------- set-up
     def _options(self, first_step: float | None) -> dict[str, Any]:
-        return {
+        options: dict[str, Any] = {
             "rtol": self.rtol,
             "atol": self.atol,
             "algebraic_idx": self._algebraic or None,
@@ -528,11 +542,20 @@ class IDAIntegrator(Integrator):
             "calc_initcond": "yp0",
             "calc_init_dt": float(first_step or 0.01),
         }
+        if not self._algebraic:  # every unknown is phi: a complete constraint vector (phi > 0)
+            options["constraints_idx"] = [int(i) for i in self._phi_index]
+            options["constraints_type"] = [2] * len(self._phi_index)
+        return options
 
     def _start(self, t: float, y: NDArray, yp: NDArray, first_step: float | None) -> None:
         """(Re)create the IDA solver at ``(t, y, yp)``."""
         if self._solver is not None:
             self._absorb_counters()
+            # every solver here has been factorised (IDACalcIC), so it can be freed safely;
+            # free it before the error handler that its context points to
+            self._solver = None
+            self._native = None
+        self._own = {"residuals": 0, "jacobians": 0, "steps": 0}
         with warnings.catch_warnings():
             # sparsity + jacfn: scikit-sundae warns that its own sparse DQ Jacobian is unused
             warnings.filterwarnings("ignore", message=".*Custom sparse Jacobian approximation.*")
@@ -547,8 +570,7 @@ class IDAIntegrator(Integrator):
         if not result.success:  # pragma: no cover - errors are raised by init_step
             raise IntegrationError(t, 0.0, f"IDA initialisation failed: {result.message}")
         self._solver = solver
-        self._own = {"residuals": 0, "jacobians": 0, "steps": 0}
-        self._attempts = 0
+        self._attempts = 0  # the calls of IDACalcIC are no step attempts
         self._attempt_time = math.nan
         self._native = _IDAMemory.attach(solver)
         if self._native is not None:
@@ -699,7 +721,8 @@ class IDAIntegrator(Integrator):
                         f"maximum number of steps ({self.max_steps}) reached before t = {t_out:g}",
                     )
                 solver = self._solver
-                assert solver is not None
+                if solver is None:  # a restart after a rejected step failed
+                    raise IntegrationError(t_acc, self._h_last, "IDA could not be restarted")
                 result = solver.step(t_out, method="onestep", tstop=tstop)
                 self._raise_callback_error()
                 if result.status not in (_IDA_SUCCESS, _IDA_TSTOP_RETURN):
@@ -716,7 +739,8 @@ class IDAIntegrator(Integrator):
                 if message is not None:
                     rejections += 1
                     if rejections > self.max_check_failures:
-                        raise IntegrationError(t_acc, self._h_last, f"state check failed: {message}")
+                        reason = f"state check failed: {message}"
+                        raise IntegrationError(t_acc, self._h_last, reason)
                     settled = 0
                     self._base.failed_steps += 1
                     self._base.steps -= 1  # the rejected step was accepted by IDA

@@ -1,0 +1,787 @@
+r"""Steady periodic patterns: Newton solves, continuation, free energy and Bloch stability.
+
+A *pattern* is a steady state of the semi-discrete model of
+:mod:`gelphase.discretisation` on one period ``lambda`` of a periodic lattice of droplets:
+``M y' = f(y) = 0`` with the mean network fraction fixed at ``phi_mean``. On one period the
+discrete fluxes ``F_{i+1/2}`` are then all equal, and for every state this module builds
+(reflection-symmetric about ``x = 0``) they vanish: ``phi mu_x + sigma_x = 0`` for flux form A,
+``mu_x + sigma_x = 0`` for form B, to round-off.
+
+Steady states (:func:`steady_state`)
+------------------------------------
+The ``N`` network equations ``phi_t,i = (F_{i+1/2} - F_{i-1/2})/dx`` sum to zero identically
+(conservation), and the discrete system is invariant under reflection ``i -> -i`` but only
+nearly invariant under translations (the grid pins the phase). The bordered system solved by
+Newton's method is
+
+.. math::
+
+    f_\phi(y) + a\,\mathbf 1 + b\,t = 0, \qquad f_{\rm aux}(y) = 0, \qquad
+    \tfrac1N\textstyle\sum_i \phi_i = \bar\phi, \qquad \tfrac1N\sum_i t_i\phi_i = 0,
+
+with ``t_i = sin(2 pi i / N)`` (odd under reflection) and two multipliers ``a``, ``b``. Summing
+the network equations gives ``a = 0``; ``b`` is forced to zero by the reflection symmetry of the
+solution, and the phase condition removes the near-neutral translation mode, so the bordered
+Jacobian is regular. The Jacobian is the analytic one of
+:meth:`~gelphase.discretisation.Discretisation.jacobian_sparse` plus the border; each step is a
+sparse LU solve. The state is accepted when ``max |f(y)| <= tol`` (default ``1e-11``).
+
+The period is discretised with a fixed number of points ``N`` and ``dx = lambda / N``, so a
+branch in ``lambda`` rescales ``dx`` at fixed ``N`` (smoothly, without re-meshing).
+
+Start profiles (:func:`initial_guess`) are a tanh profile (one network-poor droplet centred at
+``x = 0``) between the coexisting fractions of the local free energy, or a cosine of the period
+whose amplitude follows from the weakly non-linear estimate
+``A^2 ~ 4 s(k)/(...)``. If damped Newton fails from them, pseudo-transient continuation
+(implicit-Euler steps with growing time step, which follows the dynamics inside the
+reflection-symmetric subspace) is used.
+
+Continuation (:func:`continue_branch`)
+--------------------------------------
+Pseudo-arclength continuation in the period or in any numeric field of
+:class:`~gelphase.parameters.Parameters` (or ``"G=K"`` for both moduli together), with
+adaptive step length. Arclength is measured as
+``ds^2 = mean(dphi^2) + (dp / p_scale)^2``. A fold is a sign change of the parameter component
+of the tangent; each fold is located by a secant iteration on that component and reported
+(:class:`Fold`). The branch stops at the requested parameter bounds, when the amplitude falls
+below ``amplitude_min`` (the branch has joined the homogeneous state), or when the step length
+falls below its minimum.
+
+Free energy and the equilibrium period (:func:`equilibrium_period`)
+-------------------------------------------------------------------
+The free energy per unit length ``E(lambda) = F[phi] / lambda`` of the discrete state
+(:meth:`~gelphase.discretisation.Discretisation.free_energy`). For the energy-consistent models
+- flux form A with local elasticity, with ``G = 0``, or with the variational stress - the
+dynamics decreases ``F`` and steady states are its constrained critical points, so the period
+of an infinite lattice in equilibrium is the minimiser ``lambda_eq`` of ``E``. For ``ell = 0``
+``E`` falls monotonically with ``lambda`` (the local model coarsens without end); for
+``ell > 0`` in the patterned region it has a finite minimum.
+
+Bloch stability (:func:`bloch_growth_rates`, :func:`pattern_stability`, :func:`stable_band`)
+---------------------------------------------------------------------------------------------
+Linearising ``M y' = f(y)`` about the steady pattern and writing perturbations as
+``exp(i q x)`` times functions of period ``lambda`` (Bloch/Floquet), the Jacobian on one period
+becomes the *twisted* matrix ``J(q)`` whose entries that wrap around the period are multiplied
+by ``exp(+- i q lambda)``. Perturbations spanning ``m`` periods are ``q = 2 pi j/(m lambda)``,
+``j = 0..m-1``; ``q`` and ``-q`` give complex-conjugate spectra, so ``q in [0, pi/lambda]``
+suffices. The algebraic unknowns are eliminated (Schur complement
+``A(q) = J_pp - J_pa J_aa^{-1} J_ap``) and the eigenvalues of ``A(q)`` are the growth rates. At
+``q = 0`` the mass mode (changes the mean; removed by restricting to zero-sum perturbations)
+and the translation mode (neutral up to the grid's pinning; removed by its overlap with
+``phi_x``) are excluded. A period is stable if every remaining growth rate is below ``tol``.
+The set of stable periods is the band a simulation can be trapped in.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any, Literal
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+import xarray as xr
+from numpy.typing import ArrayLike, NDArray
+
+from . import stability as st
+from .discretisation import Discretisation
+from .grid import PeriodicGrid
+from .parameters import ParameterError, Parameters
+
+__all__ = [
+    "PatternError",
+    "PatternState",
+    "Fold",
+    "Branch",
+    "BlochSpectrum",
+    "PatternStability",
+    "StableBand",
+    "EquilibriumPeriod",
+    "PowerLaw",
+    "CONTINUATION_PARAMETERS",
+    "is_energy_consistent",
+    "coexisting_fractions",
+    "initial_guess",
+    "steady_state",
+    "continue_branch",
+    "period_branch",
+    "energy_per_length",
+    "equilibrium_period",
+    "bloch_growth_rates",
+    "pattern_stability",
+    "stable_band",
+    "fit_power_law",
+    "equilibrium_period_scan",
+]
+
+#: Names accepted by :func:`continue_branch` as the continuation parameter.
+CONTINUATION_PARAMETERS: tuple[str, ...] = (
+    "period", "phi_mean", "chi", "G", "K", "G=K", "ell", "phi0",
+)
+
+_DEFAULT_TOL = 1e-11
+
+
+class PatternError(RuntimeError):
+    """A steady pattern could not be computed (Newton failed, or the state left 0 < phi < 1)."""
+
+
+# ------------------------------------------------------------------------- model helpers
+def is_energy_consistent(params: Parameters) -> bool:
+    """True if the simulated dynamics is a gradient flow of the free energy.
+
+    That is flux form A with local elasticity (``ell = 0``), with ``G = 0`` (only the bulk part,
+    whose non-local form is exactly variational) or with the variational stress law.
+    """
+    return params.flux == "A" and (
+        params.ell == 0.0 or params.G == 0.0 or params.stress == "variational"
+    )
+
+
+def _local_energy_density(phi: NDArray, params: Parameters) -> NDArray:
+    """Free energy per lab volume of a homogeneous state with local elasticity."""
+    from . import physics
+
+    J = params.phi0 / phi
+    return physics.flory_huggins_density(phi, params.chi) + physics.strain_energy(
+        J, params.G, params.K
+    ) / J
+
+
+def coexisting_fractions(params: Parameters, *, elastic: bool = True) -> tuple[float, float] | None:
+    """Coexisting network fractions (common tangent) of the local free energy density.
+
+    Parameters
+    ----------
+    params : Parameters
+        Model parameters (``phi_mean`` is not used).
+    elastic : bool
+        Include the local strain energy ``W(J)/J`` per lab volume (as for ``ell = 0``); without
+        it the plain Flory-Huggins binodal is returned.
+
+    Returns
+    -------
+    (float, float) or None
+        ``(phi_low, phi_high)``, or None if the density has no common tangent (a single phase).
+    """
+    from scipy.optimize import brentq
+
+    def f(phi):
+        return (
+            _local_energy_density(phi, params)
+            if elastic
+            else _local_energy_density(phi, params.replace(G=0.0, K=0.0))
+        )
+
+    def df(phi, h=1e-7):
+        return (f(phi + h) - f(phi - h)) / (2.0 * h)
+
+    # tangent construction by convex hull on a fine grid, then polish
+    grid = np.linspace(1e-4, 1.0 - 1e-4, 20001)
+    values = f(grid)
+    hull = [0]
+    for i in range(1, grid.size):
+        while len(hull) >= 2:
+            i0, i1 = hull[-2], hull[-1]
+            cross = (grid[i1] - grid[i0]) * (values[i] - values[i0]) - (values[i1] - values[i0]) * (
+                grid[i] - grid[i0]
+            )
+            if cross <= 0.0:
+                hull.pop()
+            else:
+                break
+        hull.append(i)
+    gaps = np.diff(grid[hull])
+    j = int(np.argmax(gaps))
+    if gaps[j] < 50 * (grid[1] - grid[0]):
+        return None
+    a, b = float(grid[hull[j]]), float(grid[hull[j + 1]])
+    # polish: equal slopes and the tangent condition
+    for _ in range(30):
+        slope = (f(b) - f(a)) / (b - a)
+        try:
+            a_new = brentq(lambda p: df(p) - slope, max(a - 0.05, 1e-6), min(a + 0.05, 0.5 * (a + b)))
+            b_new = brentq(lambda p: df(p) - slope, max(0.5 * (a + b), b - 0.05), min(b + 0.05, 1 - 1e-6))
+        except ValueError:
+            break
+        done = abs(a_new - a) + abs(b_new - b) < 1e-12
+        a, b = a_new, b_new
+        if done:
+            break
+    return a, b
+
+
+# ------------------------------------------------------------------------- the state
+@dataclass(frozen=True, eq=False)
+class PatternState:
+    """A steady periodic state on one period.
+
+    Attributes
+    ----------
+    params : Parameters
+        Model parameters.
+    period : float
+        Period lambda (lab frame).
+    y : numpy.ndarray
+        Full state vector on the grid of one period (interleaved unknowns, see
+        :mod:`gelphase.discretisation`).
+    newton_iterations : int
+        Newton iterations used by the last solve.
+    multipliers : (float, float)
+        The border multipliers ``(a, b)`` of the bordered system (zero at a true steady state).
+    """
+
+    params: Parameters
+    period: float
+    y: NDArray[np.float64]
+    newton_iterations: int = 0
+    multipliers: tuple[float, float] = (0.0, 0.0)
+
+    # --------------------------------------------------------------- geometry
+    @property
+    def n_points(self) -> int:
+        """Grid points N on one period."""
+        return self.y.size // self.disc.n_fields
+
+    @property
+    def dx(self) -> float:
+        """Grid spacing lambda / N."""
+        return self.period / self.n_points
+
+    @cached_property
+    def disc(self) -> Discretisation:
+        """The discretisation on one period."""
+        return make_discretisation(self.params, self.period, _points_of(self.params, self.y))
+
+    @property
+    def x(self) -> NDArray[np.float64]:
+        """Grid positions ``i dx``, i = 0..N-1."""
+        return np.arange(self.n_points) * self.dx
+
+    @property
+    def phi(self) -> NDArray[np.float64]:
+        """Network fraction on the grid."""
+        return self.y[:: self.disc.n_fields]
+
+    @cached_property
+    def sigma(self) -> NDArray[np.float64]:
+        """Cauchy stress on the grid."""
+        return self.disc.stress(self.y)
+
+    # --------------------------------------------------------------- diagnostics
+    @cached_property
+    def residual(self) -> float:
+        """``max |f(y)|`` of the discrete model (round-off at a steady state)."""
+        return float(np.max(np.abs(self.disc.rhs(self.y))))
+
+    @cached_property
+    def free_energy(self) -> float:
+        """Free energy ``F`` of one period (:meth:`Discretisation.free_energy`)."""
+        return self.disc.free_energy(self.phi)
+
+    @property
+    def energy_density(self) -> float:
+        """Free energy per unit length ``F / lambda``."""
+        return self.free_energy / self.period
+
+    @property
+    def homogeneous_energy_density(self) -> float:
+        """Free energy per unit length of the homogeneous state with the same mean."""
+        return homogeneous_energy_density(self.params)
+
+    @property
+    def amplitude(self) -> float:
+        """``max(phi) - min(phi)``."""
+        return float(self.phi.max() - self.phi.min())
+
+    @property
+    def phi_min(self) -> float:
+        return float(self.phi.min())
+
+    @property
+    def phi_max(self) -> float:
+        return float(self.phi.max())
+
+    @property
+    def mean(self) -> float:
+        """Spatial mean of phi."""
+        return float(self.phi.mean())
+
+    @cached_property
+    def flux(self) -> NDArray[np.float64]:
+        """The discrete flux ``F_{i+1/2}`` on the half points (zero at a steady state)."""
+        dphi = self.disc.rhs(self.y)[:: self.disc.n_fields]
+        # F_{i+1/2} - F_{i-1/2} = dx phi_t,i; F is fixed up to a constant, which a steady state
+        # built here has zero by reflection symmetry; report the antisymmetric reconstruction.
+        F = np.cumsum(dphi) * self.dx
+        return F - F.mean()
+
+    @property
+    def droplet_count(self) -> int:
+        """Number of network-poor droplets (runs below phi_mean) in one period."""
+        from .analysis import droplet_count
+
+        return int(droplet_count(self.phi, self.params.phi_mean))
+
+    @property
+    def interfaces(self) -> int:
+        """Number of crossings of phi_mean in one period (2 for one droplet per period)."""
+        above = self.phi > self.params.phi_mean
+        return int(np.count_nonzero(above != np.roll(above, 1)))
+
+    @property
+    def symmetry_error(self) -> float:
+        """``max |phi_i - phi_{-i}|`` (zero for the reflection-symmetric states built here)."""
+        phi = self.phi
+        return float(np.max(np.abs(phi - np.roll(phi[::-1], 1))))
+
+    # --------------------------------------------------------------- transforms
+    def tile(self, m: int) -> NDArray[np.float64]:
+        """phi repeated over ``m`` periods (a state on ``L = m lambda`` with the same dx)."""
+        return np.tile(self.phi, int(m))
+
+    def resampled(self, n_points: int) -> NDArray[np.float64]:
+        """phi interpolated (periodic, trigonometric) onto ``n_points`` points of the period."""
+        return _resample_periodic(self.phi, n_points)
+
+    def with_params(self, params: Parameters) -> "PatternState":
+        """The same state vector with other parameters (not re-solved)."""
+        return PatternState(params, self.period, self.y.copy())
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready summary of the state."""
+        return {
+            "period": self.period,
+            "n_points": self.n_points,
+            "dx": self.dx,
+            "phi_min": self.phi_min,
+            "phi_max": self.phi_max,
+            "amplitude": self.amplitude,
+            "sigma_min": float(self.sigma.min()),
+            "sigma_max": float(self.sigma.max()),
+            "free_energy": self.free_energy,
+            "energy_density": self.energy_density,
+            "homogeneous_energy_density": self.homogeneous_energy_density,
+            "residual": self.residual,
+            "newton_iterations": self.newton_iterations,
+            "energy_consistent": is_energy_consistent(self.params),
+        }
+
+    def to_dataset(self) -> xr.Dataset:
+        """phi and sigma on the period, with the summary as attributes."""
+        attrs = {k: (int(v) if isinstance(v, bool) else v) for k, v in self.summary().items()}
+        attrs.update({k: v for k, v in self.params.to_dict().items()})
+        return xr.Dataset(
+            {
+                "phi": ("x", self.phi.copy(), {"long_name": "network fraction"}),
+                "sigma": ("x", self.sigma.copy(), {"long_name": "Cauchy stress"}),
+            },
+            coords={"x": self.x},
+            attrs=attrs,
+        )
+
+
+def _points_of(params: Parameters, y: NDArray) -> int:
+    return y.size // _n_fields(params)
+
+
+def _n_fields(params: Parameters) -> int:
+    if params.ell == 0.0:
+        return 1
+    if params.G == 0.0:
+        return 2
+    return 3 if params.stress == "paper" else 4
+
+
+def make_discretisation(params: Parameters, period: float, n_points: int) -> Discretisation:
+    """Discretisation of one period with ``n_points`` points (``dx = period / n_points``)."""
+    if not (period > 0 and math.isfinite(period)):
+        raise ParameterError(f"period = {period!r} is out of range: the period must be > 0")
+    return Discretisation(params, PeriodicGrid(float(period), float(period) / int(n_points)))
+
+
+def homogeneous_energy_density(params: Parameters) -> float:
+    """Free energy per unit length of the homogeneous state ``phi = phi_mean``."""
+    return float(_local_energy_density(np.array(params.phi_mean), params))
+
+
+def _resample_periodic(phi: NDArray, n: int) -> NDArray:
+    """Trigonometric interpolation of a periodic sample onto ``n`` equispaced points."""
+    phi = np.asarray(phi, dtype=float)
+    m = phi.size
+    if m == n:
+        return phi.copy()
+    c = np.fft.rfft(phi) / m
+    out = np.zeros(n // 2 + 1, dtype=complex)
+    k = min(c.size, out.size)
+    out[:k] = c[:k]
+    if m % 2 == 0 and k == c.size and n > m:
+        out[k - 1] *= 0.5  # split the Nyquist mode of the coarse sample
+    if n % 2 == 0 and k == out.size and n < m:
+        out[-1] = out[-1].real * 2.0 if m > n else out[-1]
+    res = np.fft.irfft(out * n, n)
+    # linear fallback keeps the range (Gibbs oscillations could leave (0, 1))
+    if res.min() <= 0.0 or res.max() >= 1.0:
+        xs = np.arange(m + 1) / m
+        res = np.interp(np.arange(n) / n, xs, np.append(phi, phi[0]))
+    return res
+
+
+# ------------------------------------------------------------------------- start profiles
+def initial_guess(
+    params: Parameters,
+    period: float,
+    n_points: int,
+    kind: Literal["tanh", "cosine"] = "tanh",
+    *,
+    amplitude: float | None = None,
+    width: float | None = None,
+) -> NDArray[np.float64]:
+    """A reflection-symmetric start profile on one period, with mean exactly ``phi_mean``.
+
+    Parameters
+    ----------
+    params : Parameters
+        Model parameters.
+    period : float
+        Period lambda.
+    n_points : int
+        Grid points on the period.
+    kind : {"tanh", "cosine"}
+        ``"tanh"``: one network-poor droplet centred at ``x = 0`` with two tanh interfaces between
+        the coexisting fractions of the local free energy (:func:`coexisting_fractions`; the
+        Flory-Huggins binodal when the elastic one does not exist), its size fixed by the mean.
+        ``"cosine"``: ``phi_mean - A cos(2 pi x / lambda)`` with ``A`` from ``amplitude`` or
+        a weakly non-linear estimate from the growth rate at ``k = 2 pi / lambda``.
+    amplitude : float, optional
+        Amplitude of the cosine (or, for tanh, half the jump, overriding the coexisting values).
+    width : float, optional
+        Interface width of the tanh profile (default from the curvature of the free energy).
+
+    Returns
+    -------
+    numpy.ndarray
+        phi at ``x_i = i lambda / N``.
+    """
+    n = int(n_points)
+    x = np.arange(n) * (period / n)
+    s = np.minimum(x, period - x)  # distance from the droplet centre, symmetric
+    pb = params.phi_mean
+    if kind == "cosine":
+        if amplitude is None:
+            k = 2.0 * np.pi / period
+            coef = st.dispersion_coefficients(params)
+            h = float(coef.reduced(k * k))
+            # Landau estimate: A^2 ~ h / (quartic coefficient ~ f''''/8) of Flory-Huggins
+            f4 = 2.0 / pb**3 + 2.0 / (1.0 - pb) ** 3
+            amplitude = math.sqrt(max(h, 1e-3) * 8.0 / f4)
+        amplitude = min(float(amplitude), 0.95 * min(pb, 1.0 - pb))
+        return pb - amplitude * np.cos(2.0 * np.pi * x / period)
+    if kind != "tanh":
+        raise ValueError(f"kind = {kind!r}: choose 'tanh' or 'cosine'")
+    phases = coexisting_fractions(params, elastic=params.ell == 0.0)
+    if phases is None or not (phases[0] < pb < phases[1]):
+        phases = coexisting_fractions(params, elastic=False)
+    if phases is None or not (phases[0] < pb < phases[1]):
+        return initial_guess(params, period, n, "cosine", amplitude=amplitude)
+    lo, hi = phases
+    if amplitude is not None:
+        mid = 0.5 * (lo + hi)
+        lo, hi = mid - amplitude, mid + amplitude
+    if width is None:
+        curv = max(2.0 * params.chi - 4.0, 0.2)
+        width = 1.0 / math.sqrt(curv) * 1.5
+    # droplet half-width from the mean (sharp-interface estimate), then exact mean by bisection
+    frac = np.clip((hi - pb) / (hi - lo), 0.05, 0.95)
+    half = 0.5 * frac * period
+    width = min(width, 0.15 * period)
+
+    def profile(h: float) -> NDArray:
+        return lo + (hi - lo) * 0.5 * (1.0 + np.tanh((s - h) / width))
+
+    a, b = 0.0, 0.5 * period
+    for _ in range(100):
+        h = 0.5 * (a + b)
+        if profile(h).mean() > pb:
+            a = h
+        else:
+            b = h
+    phi = profile(0.5 * (a + b))
+    del half
+    return phi + (pb - phi.mean())
+
+
+# ------------------------------------------------------------------------- Newton solver
+@dataclass
+class _System:
+    """The bordered steady-state system at fixed parameters and period."""
+
+    params: Parameters
+    period: float
+    n_points: int
+
+    def __post_init__(self) -> None:
+        self.disc = make_discretisation(self.params, self.period, self.n_points)
+        self.b = self.disc.n_fields
+        n = self.n_points
+        self.t = np.sin(2.0 * np.pi * np.arange(n) / n)
+        self.size = n * self.b + 2
+
+    def residual(self, z: NDArray) -> NDArray:
+        n, b = self.n_points, self.b
+        y = z[: n * b]
+        a, beta = z[n * b], z[n * b + 1]
+        r = np.empty(self.size)
+        r[: n * b] = self.disc.rhs(y)
+        r[: n * b : b] += a + beta * self.t
+        phi = y[::b]
+        r[n * b] = phi.mean() - self.params.phi_mean
+        r[n * b + 1] = np.dot(self.t, phi) / n
+        return r
+
+    def jacobian(self, z: NDArray) -> sp.csc_matrix:
+        n, b = self.n_points, self.b
+        y = z[: n * b]
+        J = self.disc.jacobian_sparse(y)
+        idx = np.arange(n) * b
+        col_a = sp.csc_matrix((np.ones(n), (idx, np.zeros(n, int))), shape=(n * b, 1))
+        col_b = sp.csc_matrix((self.t, (idx, np.zeros(n, int))), shape=(n * b, 1))
+        row_m = sp.csr_matrix((np.full(n, 1.0 / n), (np.zeros(n, int), idx)), shape=(1, n * b))
+        row_t = sp.csr_matrix((self.t / n, (np.zeros(n, int), idx)), shape=(1, n * b))
+        return sp.bmat([[J, col_a, col_b], [row_m, None, None], [row_t, None, None]], format="csc")
+
+    def pack(self, y: NDArray, a: float = 0.0, beta: float = 0.0) -> NDArray:
+        return np.concatenate([y, [a, beta]])
+
+    def unpack(self, z: NDArray) -> tuple[NDArray, float, float]:
+        m = self.n_points * self.b
+        return z[:m], float(z[m]), float(z[m + 1])
+
+
+def _phi_ok(z: NDArray, b: int, m: int) -> bool:
+    phi = z[:m:b]
+    return bool(np.all(np.isfinite(z)) and phi.min() > 0.0 and phi.max() < 1.0)
+
+
+def _row_scale(J: sp.spmatrix, z: NDArray, r: NDArray) -> NDArray:
+    """Magnitude of the terms summed in each row (``|J| |z|``), for relative residuals."""
+    return abs(J) @ np.abs(z) + np.abs(r) + 1e-300
+
+
+def _newton(
+    system: _System,
+    z: NDArray,
+    *,
+    tol: float,
+    maxiter: int,
+    extra: Callable[[NDArray], tuple[NDArray, sp.spmatrix]] | None = None,
+) -> tuple[NDArray, int, bool]:
+    """Damped Newton's method (affine-invariant natural monotonicity test).
+
+    ``extra(Z)`` returns ``(residual, jacobian)`` of an augmented system whose first unknowns
+    are those of ``system`` (used by the continuation corrector); without it the bordered
+    steady-state system of ``system`` is solved. Converged when the network rows of the
+    residual are below ``tol`` and every row is below ``tol`` relative to the size of its terms
+    (round-off), after which at most two more steps polish while they help.
+    """
+    b, m = system.b, system.n_points * system.b
+
+    def evaluate(Z, with_jacobian: bool):
+        if extra is None:
+            return system.residual(Z), (system.jacobian(Z) if with_jacobian else None)
+        res, jac = extra(Z)
+        return res, jac
+
+    def converged(Z, r, J) -> tuple[bool, float]:
+        rel = np.abs(r) / _row_scale(J, Z, r)
+        measure = max(float(np.max(np.abs(r[:m:b]))) / tol, float(np.max(rel)) / tol)
+        return measure <= 1.0, measure
+
+    r, J = evaluate(z, True)
+    polish = 0
+    best: tuple[float, NDArray] | None = None
+    for it in range(1, maxiter + 1):
+        ok, measure = converged(z, r, J)
+        if ok:
+            if best is None or measure < best[0]:
+                best = (measure, z)
+            if polish >= 2 or measure < 1e-3:
+                return best[1], it - 1, True
+            polish += 1
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", spla.MatrixRankWarning)
+                lu = spla.splu(sp.csc_matrix(J))
+            step = lu.solve(-r)
+        except (RuntimeError, spla.MatrixRankWarning):
+            break
+        if not np.all(np.isfinite(step)):
+            break
+        step_norm = np.linalg.norm(step)
+        lam = 1.0
+        phi, dphi = z[:m:b], step[:m:b]
+        neg, pos = dphi < 0, dphi > 0
+        if np.any(neg):
+            lam = min(lam, 0.95 * float(np.min(phi[neg] / -dphi[neg])))
+        if np.any(pos):
+            lam = min(lam, 0.95 * float(np.min((1.0 - phi[pos]) / dphi[pos])))
+        accepted = False
+        while lam >= 1e-6:
+            zn = z + lam * step
+            if _phi_ok(zn, b, m):
+                rn, _ = evaluate(zn, False)
+                if np.all(np.isfinite(rn)):
+                    simplified = lu.solve(-rn)
+                    if (
+                        np.linalg.norm(simplified) <= (1.0 - 0.25 * lam) * step_norm
+                        or ok
+                        or step_norm < 1e-10
+                    ):
+                        accepted = True
+                        break
+            lam *= 0.5
+        if not accepted:
+            break
+        z = zn
+        r, J = evaluate(z, True)
+        if ok and best is not None:
+            # while polishing keep the best state only
+            ok2, measure2 = converged(z, r, J)
+            if ok2 and measure2 < best[0]:
+                best = (measure2, z)
+    if best is not None:
+        return best[1], maxiter, True
+    ok, _ = converged(z, r, J)
+    return z, maxiter, ok
+
+
+def _pseudo_transient(
+    system: _System, z: NDArray, *, tol: float, maxiter: int = 400, dt0: float = 1.0
+) -> tuple[NDArray, bool]:
+    """Pseudo-transient continuation: implicit-Euler steps, dt grown as the residual falls."""
+    b, m = system.b, system.n_points * system.b
+    mass = np.zeros(system.size)
+    mass[:m:b] = 1.0
+    r = system.residual(z)
+    norm = np.linalg.norm(r)
+    dt = dt0
+    for _ in range(maxiter):
+        A = sp.diags(mass / dt) - system.jacobian(z)
+        try:
+            step = spla.splu(sp.csc_matrix(A)).solve(r)
+        except RuntimeError:
+            dt *= 0.25
+            continue
+        zn = z + step
+        if not _phi_ok(zn, b, m):
+            dt *= 0.25
+            if dt < 1e-12:
+                return z, False
+            continue
+        rn = system.residual(zn)
+        nn = np.linalg.norm(rn)
+        if not np.isfinite(nn):
+            dt *= 0.25
+            continue
+        dt = min(dt * max(0.5, min(4.0, norm / max(nn, 1e-300))), 1e15)
+        z, r, norm = zn, rn, nn
+        if np.max(np.abs(r)) <= 1e-6:
+            return z, True
+    return z, False
+
+
+def steady_state(
+    params: Parameters,
+    period: float,
+    *,
+    dx: float = 0.5,
+    n_points: int | None = None,
+    initial: ArrayLike | PatternState | None = None,
+    guess: Literal["auto", "tanh", "cosine"] = "auto",
+    tol: float = _DEFAULT_TOL,
+    maxiter: int = 60,
+    require_pattern: bool = True,
+) -> PatternState:
+    """The steady periodic pattern of period ``period`` (one droplet per period).
+
+    Parameters
+    ----------
+    params : Parameters
+        Model parameters.
+    period : float
+        Period lambda (lab frame).
+    dx : float
+        Target grid spacing; ``N = round(period / dx)`` points (ignored if ``n_points`` or a
+        :class:`PatternState` ``initial`` is given).
+    n_points : int, optional
+        Number of grid points on the period (then ``dx = period / n_points``).
+    initial : array or PatternState, optional
+        Start profile phi (resampled to N points if needed; it should be symmetric about
+        ``x = 0``) or a state to start from (its N is used unless ``n_points`` is given).
+    guess : {"auto", "tanh", "cosine"}
+        Start profile built here when ``initial`` is None; ``"auto"`` tries tanh then cosine.
+    tol : float
+        Accept when ``max |f(y)| <= tol``.
+    maxiter : int
+        Newton iterations per attempt.
+    require_pattern : bool
+        Reject converged states that are (numerically) homogeneous, amplitude < 1e-6.
+
+    Returns
+    -------
+    PatternState
+
+    Raises
+    ------
+    PatternError
+        If no attempt converges.
+    """
+    if not (isinstance(period, (int, float, np.floating)) and math.isfinite(period) and period > 0):
+        raise ParameterError(f"period = {period!r} is out of range: the period must be > 0")
+    if n_points is None:
+        if isinstance(initial, PatternState):
+            n_points = initial.n_points
+        else:
+            if not dx > 0:
+                raise ParameterError(f"dx = {dx!r} is out of range: dx must be > 0")
+            n_points = max(int(round(period / dx)), 16)
+    system = _System(params, float(period), int(n_points))
+    starts: list[NDArray] = []
+    if initial is not None:
+        phi0 = initial.phi if isinstance(initial, PatternState) else np.asarray(initial, float)
+        phi0 = _resample_periodic(phi0, system.n_points)
+        phi0 = phi0 + (params.phi_mean - phi0.mean())
+        starts.append(phi0)
+    else:
+        kinds = ("tanh", "cosine") if guess == "auto" else (guess,)
+        for kind in kinds:
+            starts.append(initial_guess(params, period, system.n_points, kind))
+    last_error = "no start profile"
+    for phi0 in starts:
+        if phi0.min() <= 0.0 or phi0.max() >= 1.0:
+            last_error = "start profile leaves 0 < phi < 1"
+            continue
+        z = system.pack(system.disc.consistent_state(phi0))
+        z, iters, ok = _newton(system, z, tol=tol, maxiter=maxiter)
+        if not ok:
+            zp, ok_p = _pseudo_transient(system, system.pack(system.disc.consistent_state(phi0)), tol=tol)
+            if ok_p:
+                z, iters, ok = _newton(system, zp, tol=tol, maxiter=maxiter)
+        if not ok:
+            last_error = "Newton's method did not converge"
+            continue
+        y, a, beta = system.unpack(z)
+        state = PatternState(params, float(period), y.copy(), iters, (a, beta))
+        if require_pattern and state.amplitude < 1e-6:
+            last_error = "converged to the homogeneous state"
+            continue
+        return state
+    raise PatternError(
+        f"no steady pattern found for period {period:g} with {params}: {last_error}"
+    )
