@@ -1045,17 +1045,18 @@ class _Progress:
         if status in _DONE:
             self.done += 1
             self.failed += status == "failed"
+            self._show()
             self.bar.update(1)
         else:
             self.errors += 1
-        self._show()
-        self.bar.refresh()
+            self._show()
+            self.bar.refresh()
 
     def set_running(self, running: int) -> None:
         if running != self.running:
             self.running = running
             self._show()
-        self.bar.refresh()
+        self.bar.refresh()  # also advances the elapsed time and ETA while runs are long
 
     def close(self) -> None:
         self.running = 0

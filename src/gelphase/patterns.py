@@ -277,8 +277,22 @@ class PatternState:
     # --------------------------------------------------------------- diagnostics
     @cached_property
     def residual(self) -> float:
-        """``max |f(y)|`` of the discrete model (round-off at a steady state)."""
-        return float(np.max(np.abs(self.disc.rhs(self.y))))
+        """``max_i |phi_t,i|`` of the discrete model at this state (round-off if steady)."""
+        return float(np.max(np.abs(self.disc.rhs(self.y)[:: self.disc.n_fields])))
+
+    @cached_property
+    def algebraic_residual(self) -> float:
+        """Largest residual of the algebraic (Helmholtz) rows relative to the size of their
+        terms (round-off, ~1e-15, if consistent); 0 for local elasticity."""
+        b = self.disc.n_fields
+        if b == 1:
+            return 0.0
+        r = self.disc.rhs(self.y)
+        J = self.disc.jacobian_sparse(self.y)
+        rel = np.abs(r) / _row_scale(J, self.y, r)
+        mask = np.ones(r.size, bool)
+        mask[::b] = False
+        return float(np.max(rel[mask]))
 
     @cached_property
     def free_energy(self) -> float:
@@ -312,15 +326,6 @@ class PatternState:
     def mean(self) -> float:
         """Spatial mean of phi."""
         return float(self.phi.mean())
-
-    @cached_property
-    def flux(self) -> NDArray[np.float64]:
-        """The discrete flux ``F_{i+1/2}`` on the half points (zero at a steady state)."""
-        dphi = self.disc.rhs(self.y)[:: self.disc.n_fields]
-        # F_{i+1/2} - F_{i-1/2} = dx phi_t,i; F is fixed up to a constant, which a steady state
-        # built here has zero by reflection symmetry; report the antisymmetric reconstruction.
-        F = np.cumsum(dphi) * self.dx
-        return F - F.mean()
 
     @property
     def droplet_count(self) -> int:
@@ -369,6 +374,7 @@ class PatternState:
             "energy_density": self.energy_density,
             "homogeneous_energy_density": self.homogeneous_energy_density,
             "residual": self.residual,
+            "algebraic_residual": self.algebraic_residual,
             "newton_iterations": self.newton_iterations,
             "energy_consistent": is_energy_consistent(self.params),
         }
@@ -497,9 +503,7 @@ def initial_guess(
     if width is None:
         curv = max(2.0 * params.chi - 4.0, 0.2)
         width = 1.0 / math.sqrt(curv) * 1.5
-    # droplet half-width from the mean (sharp-interface estimate), then exact mean by bisection
-    frac = np.clip((hi - pb) / (hi - lo), 0.05, 0.95)
-    half = 0.5 * frac * period
+    # droplet half-width by bisection on the mean, then the exact mean by a shift
     width = min(width, 0.15 * period)
 
     def profile(h: float) -> NDArray:
@@ -513,7 +517,6 @@ def initial_guess(
         else:
             b = h
     phi = profile(0.5 * (a + b))
-    del half
     return phi + (pb - phi.mean())
 
 
@@ -706,7 +709,7 @@ def steady_state(
     guess: Literal["auto", "tanh", "cosine"] = "auto",
     tol: float = _DEFAULT_TOL,
     maxiter: int = 60,
-    require_pattern: bool = True,
+    droplets: int | None = 1,
 ) -> PatternState:
     """The steady periodic pattern of period ``period`` (one droplet per period).
 
@@ -730,8 +733,9 @@ def steady_state(
         Accept when ``max |f(y)| <= tol``.
     maxiter : int
         Newton iterations per attempt.
-    require_pattern : bool
-        Reject converged states that are (numerically) homogeneous, amplitude < 1e-6.
+    droplets : int or None
+        Accept only states with this many droplets per period (``2 * droplets`` crossings of
+        ``phi_mean``); None accepts any non-homogeneous state (amplitude > 1e-6).
 
     Returns
     -------
@@ -778,10 +782,55 @@ def steady_state(
             continue
         y, a, beta = system.unpack(z)
         state = PatternState(params, float(period), y.copy(), iters, (a, beta))
-        if require_pattern and state.amplitude < 1e-6:
+        if state.amplitude < 1e-6:
             last_error = "converged to the homogeneous state"
+            continue
+        if droplets is not None and state.interfaces != 2 * droplets:
+            last_error = f"converged to a state with {state.interfaces // 2} droplets per period"
             continue
         return state
     raise PatternError(
         f"no steady pattern found for period {period:g} with {params}: {last_error}"
     )
+
+
+# ------------------------------------------------------------------------- Bloch stability
+def _twisted_jacobian(state: PatternState, theta: float) -> sp.csr_matrix:
+    """Jacobian on one period for Bloch perturbations with phase ``theta = q lambda`` per period.
+
+    Entries coupling across the periodic wrap are multiplied by ``exp(+- i theta)``.
+    Real for ``theta`` in {0, pi}.
+    """
+    blocks = state.disc.jacobian(state.y)
+    n, w, b, _ = blocks.shape
+    half = (w - 1) // 2
+    i, d, r, c = np.meshgrid(np.arange(n), np.arange(w), np.arange(b), np.arange(b), indexing="ij")
+    k = i + d - half
+    wrap = np.floor_divide(k, n)
+    rows = (i * b + r).ravel()
+    cols = ((k % n) * b + c).ravel()
+    if theta == 0.0:
+        data = blocks.ravel()
+    elif theta == math.pi:
+        data = (blocks * np.where(wrap % 2 == 0, 1.0, -1.0)).ravel()
+    else:
+        data = (blocks * np.exp(1j * theta * wrap)).ravel()
+    return sp.csr_matrix((data, (rows, cols)), shape=(n * b, n * b))
+
+
+def _reduced_matrix(state: PatternState, theta: float) -> NDArray:
+    """Schur complement ``A = J_pp - J_pa J_aa^{-1} J_ap`` (dense), the ODE matrix for phi."""
+    J = _twisted_jacobian(state, theta)
+    b = state.disc.n_fields
+    n = state.n_points
+    if b == 1:
+        return J.toarray()
+    p_idx = np.arange(n) * b
+    a_idx = np.setdiff1d(np.arange(n * b), p_idx)
+    Jc = J.tocsc()
+    Jpp = Jc[p_idx][:, p_idx].toarray()
+    Jpa = Jc[p_idx][:, a_idx]
+    Jap = Jc[a_idx][:, p_idx].toarray()
+    Jaa = Jc[a_idx][:, a_idx].tocsc()
+    X = spla.splu(Jaa).solve(Jap)
+    return Jpp - Jpa @ X

@@ -1,4 +1,4 @@
-"""``gelphase demo``: write the linear-stability figures 2, 3 and 5 for both flux forms."""
+"""``gelphase demo``: the stability figures 2, 3 and 5 for both flux forms, and a small run."""
 
 from __future__ import annotations
 
@@ -32,7 +32,33 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="output directory (created if missing; default results/demo)")
     p.add_argument("--stress", choices=("paper", "variational"), default="paper",
                    help="non-local stress law (default: paper)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
+
+
+#: the small default run of the demo: reference problem B1 on a shorter domain
+DEMO_RUN = dict(L=400.0, dx=0.5, t_end=1e5, seed=1)
+
+
+def demo_simulation(out: Path, progress: bool | None = None) -> list[Path]:
+    """Simulate B1's parameters on L = 400 to t = 1e5; write the run, kymograph and profile."""
+    from ..figures.kymograph import kymograph_figure, profile_figure
+    from ..parameters import Parameters
+    from ..simulation import simulate
+    from .show import summary
+
+    params = Parameters(phi_mean=0.4, chi=3.0, G=0.01, K=0.01, ell=2.0)
+    path = out / "run_B1_L400.nc"
+    ds = simulate(params, output=path, progress=progress, **DEMO_RUN)
+    print(summary(ds, str(path)))
+    written = [path]
+    for name, fig in (("kymograph", kymograph_figure(ds, window=(0.0, 200.0))),
+                      ("profile", profile_figure(ds, time=-1, window=(0.0, 200.0)))):
+        for ext in ("png", "pdf"):
+            fpath = out / f"run_B1_L400_{name}.{ext}"
+            fig.savefig(fpath, dpi=150)
+            written.append(fpath)
+    return written
 
 
 def run(args: argparse.Namespace) -> int:
@@ -52,6 +78,8 @@ def run(args: argparse.Namespace) -> int:
                 path = out / f"{stem}_{flux}.{ext}"
                 fig.savefig(path)
                 print(f"wrote {path}")
-    print(f"{2 * len(FIGURES)} figures (PNG and PDF) in {out}/ "
+    for path in demo_simulation(out, progress=False if args.quiet else None):
+        print(f"wrote {path}")
+    print(f"{2 * len(FIGURES)} stability figures, a simulation and its kymograph in {out}/ "
           f"({time.perf_counter() - start:.1f} s)")
     return 0
