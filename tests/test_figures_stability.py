@@ -144,11 +144,16 @@ def test_demo_writes_all_figures(tmp_path, capsys, monkeypatch):
 
     for name in ("figure2_dispersion", "figure3_local_lsa", "figure5_nonlocal_lsa"):
         monkeypatch.setattr(figs, name, quick)
-    assert main(["demo", "-o", str(tmp_path / "out")]) == 0
+    from gelphase.commands import demo
+
+    monkeypatch.setattr(demo, "DEMO_RUN", dict(L=40.0, dx=0.5, t_end=100.0, seed=1))
+    assert main(["demo", "-o", str(tmp_path / "out"), "--quiet"]) == 0
     out = capsys.readouterr().out
     names = sorted(p.name for p in (tmp_path / "out").iterdir())
     expected = sorted(f"{stem}_{flux}.{ext}" for stem in
                       ("fig2_dispersion", "fig3_local_lsa", "fig5_nonlocal_lsa")
                       for flux in "AB" for ext in ("png", "pdf"))
-    assert names == expected
+    expected += ["run_B1_L400.nc"] + [f"run_B1_L400_{name}.{ext}" for name in ("kymograph", "profile")
+                                      for ext in ("png", "pdf")]
+    assert names == sorted(expected)
     assert str(tmp_path / "out") in out

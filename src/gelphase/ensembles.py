@@ -1021,7 +1021,11 @@ def local_cluster(workers: int | None = None, **kwargs: Any):
     options = dict(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                    dashboard_address=None)
     options.update(kwargs)
-    return LocalCluster(**options)
+    with warnings.catch_warnings():
+        # the scheduler's small HTTP server (no dashboard) moves to a free port when 8787 is
+        # taken, e.g. by another cluster on this machine; that is harmless
+        warnings.filterwarnings("ignore", message="Port 8787 is already in use", category=UserWarning)
+        return LocalCluster(**options)
 
 
 class _Progress:

@@ -834,3 +834,441 @@ def _reduced_matrix(state: PatternState, theta: float) -> NDArray:
     Jaa = Jc[a_idx][:, a_idx].tocsc()
     X = spla.splu(Jaa).solve(Jap)
     return Jpp - Jpa @ X
+
+
+# ------------------------------------------------------------------------- continuation
+_POSITIVE = {"period", "phi_mean", "G", "K", "G=K", "ell", "phi0"}
+
+
+def _parameter_value(params: Parameters, period: float, name: str) -> float:
+    if name == "period":
+        return float(period)
+    if name == "G=K":
+        if params.G != params.K:
+            raise ParameterError(
+                f"continuation in 'G=K' needs G = K at the start (G = {params.G:g}, K = {params.K:g})"
+            )
+        return float(params.G)
+    if name not in CONTINUATION_PARAMETERS:
+        raise ParameterError(
+            f"parameter = {name!r} cannot be continued: choose one of {CONTINUATION_PARAMETERS}"
+        )
+    return float(getattr(params, name))
+
+
+def _with_parameter(params: Parameters, period: float, name: str, value: float) -> tuple[Parameters, float]:
+    value = float(value)
+    if name == "period":
+        return params, value
+    if name == "G=K":
+        return params.replace(G=value, K=value), period
+    return params.replace(**{name: value}), period
+
+
+@dataclass(frozen=True)
+class Fold:
+    """A fold (saddle-node, turning point) of a branch.
+
+    Attributes
+    ----------
+    parameter : str
+        The continuation parameter.
+    value : float
+        Its value at the fold (an extremum of the parameter along the branch).
+    state : PatternState
+        The pattern at the fold.
+    index : int
+        Position of the fold point in :attr:`Branch.states`.
+    """
+
+    parameter: str
+    value: float
+    state: PatternState
+    index: int
+
+
+@dataclass
+class Branch:
+    """A branch of steady patterns from continuation.
+
+    Attributes
+    ----------
+    parameter : str
+        Continuation parameter (``"period"``, a field of :class:`Parameters`, or ``"G=K"``).
+    states : list of PatternState
+        The patterns along the branch, in arclength order.
+    folds : list of Fold
+        Folds passed (each also in ``states``).
+    end_reason : str
+        Why the continuation stopped.
+    arclength : numpy.ndarray
+        Arclength at each state (``ds^2 = mean(dphi^2) + du^2``, u the scaled parameter).
+    direction : numpy.ndarray
+        Sign of ``d(parameter)/ds`` at each state (+1 or -1; 0 at a fold).
+    """
+
+    parameter: str
+    states: list[PatternState]
+    folds: list[Fold] = field(default_factory=list)
+    end_reason: str = ""
+    arclength: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    direction: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+    @property
+    def values(self) -> NDArray[np.float64]:
+        """Parameter value at each state."""
+        return np.array([_parameter_value(s.params, s.period, self.parameter) for s in self.states])
+
+    @property
+    def periods(self) -> NDArray[np.float64]:
+        return np.array([s.period for s in self.states])
+
+    @property
+    def energy_density(self) -> NDArray[np.float64]:
+        """Free energy per unit length ``F / lambda`` at each state."""
+        return np.array([s.energy_density for s in self.states])
+
+    @property
+    def amplitude(self) -> NDArray[np.float64]:
+        return np.array([s.amplitude for s in self.states])
+
+    @property
+    def phi_min(self) -> NDArray[np.float64]:
+        return np.array([s.phi_min for s in self.states])
+
+    @property
+    def phi_max(self) -> NDArray[np.float64]:
+        return np.array([s.phi_max for s in self.states])
+
+    @property
+    def residual(self) -> NDArray[np.float64]:
+        return np.array([s.residual for s in self.states])
+
+    def to_dataset(self) -> xr.Dataset:
+        """Scalars per branch point and the profiles ``phi(point, i)`` (NaN-padded)."""
+        n = max(s.n_points for s in self.states)
+        phi = np.full((len(self.states), n), np.nan)
+        sigma = np.full_like(phi, np.nan)
+        for k, s in enumerate(self.states):
+            phi[k, : s.n_points] = s.phi
+            sigma[k, : s.n_points] = s.sigma
+        is_fold = np.zeros(len(self.states), bool)
+        for f in self.folds:
+            is_fold[f.index] = True
+        scalars = {
+            "value": (self.values, f"continuation parameter {self.parameter}"),
+            "period": (self.periods, "period lambda"),
+            "dx": (np.array([s.dx for s in self.states]), "grid spacing"),
+            "n_points": (np.array([s.n_points for s in self.states]), "grid points per period"),
+            "energy_density": (self.energy_density, "free energy per unit length F / lambda"),
+            "amplitude": (self.amplitude, "max(phi) - min(phi)"),
+            "phi_min": (self.phi_min, "minimum of phi"),
+            "phi_max": (self.phi_max, "maximum of phi"),
+            "residual": (self.residual, "max |phi_t| of the discrete model"),
+            "arclength": (np.asarray(self.arclength, float), "arclength"),
+            "direction": (np.asarray(self.direction, float), "sign of d(parameter)/ds"),
+            "is_fold": (is_fold.astype(np.int8), "1 at a fold"),
+        }
+        data = {k: ("point", v, {"long_name": d}) for k, (v, d) in scalars.items()}
+        data["phi"] = (("point", "i"), phi, {"long_name": "network fraction at x = i dx"})
+        data["sigma"] = (("point", "i"), sigma, {"long_name": "Cauchy stress at x = i dx"})
+        first = self.states[0].params.to_dict()
+        if self.parameter in first:
+            first.pop(self.parameter)
+        if self.parameter == "G=K":
+            first.pop("G"), first.pop("K")
+        attrs = {"parameter": self.parameter, "end_reason": self.end_reason,
+                 "fold_values": np.array([f.value for f in self.folds], float)}
+        attrs.update(first)
+        if self.parameter != "period" and len({s.period for s in self.states}) == 1:
+            attrs["period"] = self.states[0].period
+        return xr.Dataset(data, coords={"point": np.arange(len(self.states))}, attrs=attrs)
+
+
+class _Continuation:
+    """Pseudo-arclength machinery for one branch at fixed N."""
+
+    def __init__(self, start: PatternState, parameter: str, log: bool, tol: float) -> None:
+        self.parameter = parameter
+        self.base_params = start.params
+        self.base_period = start.period
+        self.n_points = start.n_points
+        self.log = log
+        p0 = _parameter_value(start.params, start.period, parameter)
+        if log and not p0 > 0:
+            raise ParameterError(
+                f"{parameter} = {p0:g}: logarithmic continuation needs a positive start value"
+            )
+        self.scale = 1.0 if log else max(abs(p0), 1e-12)
+        self.tol = tol
+        self._cache: dict[float, _System] = {}
+        sys0 = self.system(self.to_u(p0))
+        self.b = sys0.b
+        self.m = self.n_points * self.b
+        self.weights = np.zeros(sys0.size + 1)
+        self.weights[: self.m : self.b] = 1.0 / self.n_points
+        self.weights[-1] = 1.0
+
+    # parameter <-> scaled variable u
+    def to_u(self, p: float) -> float:
+        return math.log(p) if self.log else p / self.scale
+
+    def to_p(self, u: float) -> float:
+        return math.exp(u) if self.log else u * self.scale
+
+    def system(self, u: float) -> _System:
+        key = float(u)
+        sys_ = self._cache.get(key)
+        if sys_ is None:
+            params, period = _with_parameter(self.base_params, self.base_period, self.parameter,
+                                             self.to_p(u))
+            sys_ = _System(params, period, self.n_points)
+            if len(self._cache) > 8:
+                self._cache.clear()
+            self._cache[key] = sys_
+        return sys_
+
+    def residual_u(self, z: NDArray, u: float) -> NDArray:
+        """dR/du by central differences."""
+        h = 1e-6
+        return (self.system(u + h).residual(z) - self.system(u - h).residual(z)) / (2.0 * h)
+
+    def jacobian(self, Z: NDArray) -> sp.csc_matrix:
+        z, u = Z[:-1], float(Z[-1])
+        Jz = self.system(u).jacobian(z)
+        Ru = self.residual_u(z, u)
+        return sp.hstack([Jz, sp.csc_matrix(Ru[:, None])], format="csc")
+
+    def tangent(self, Z: NDArray, reference: NDArray) -> NDArray:
+        """Unit tangent (weighted norm) with positive projection on ``reference``."""
+        A = sp.vstack([self.jacobian(Z), sp.csr_matrix((self.weights * reference)[None, :])],
+                      format="csc")
+        rhs = np.zeros(A.shape[0])
+        rhs[-1] = 1.0
+        tau = spla.splu(A).solve(rhs)
+        return tau / math.sqrt(float(np.dot(self.weights * tau, tau)))
+
+    def correct(self, Zp: NDArray, row: NDArray, target: float, maxiter: int = 12
+                ) -> tuple[NDArray, int, bool]:
+        """Newton on ``R(z, u) = 0``, ``row . Z = target``, started from ``Zp``."""
+
+        def extended(Z):
+            z, u = Z[:-1], float(Z[-1])
+            sys_ = self.system(u)
+            r = np.append(sys_.residual(z), float(np.dot(row, Z)) - target)
+            Ru = self.residual_u(z, u)
+            J = sp.bmat([[sys_.jacobian(z), sp.csc_matrix(Ru[:, None])],
+                         [sp.csr_matrix(row[None, :-1]), sp.csr_matrix(row[None, -1:])]],
+                        format="csc")
+            return r, J
+
+        sys0 = self.system(float(Zp[-1]))
+        return _newton(sys0, Zp, tol=self.tol, maxiter=maxiter, extra=extended)
+
+    def state(self, Z: NDArray, iterations: int = 0) -> PatternState:
+        u = float(Z[-1])
+        sys_ = self.system(u)
+        y, a, beta = sys_.unpack(Z[:-1])
+        return PatternState(sys_.params, sys_.period, y.copy(), iterations, (a, beta))
+
+    def pack(self, state: PatternState) -> NDArray:
+        u = self.to_u(_parameter_value(state.params, state.period, self.parameter))
+        return np.concatenate([state.y, list(state.multipliers), [u]])
+
+
+def continue_branch(
+    start: PatternState,
+    parameter: str = "period",
+    *,
+    bounds: tuple[float | None, float | None] = (None, None),
+    direction: int = +1,
+    step: float = 0.05,
+    step_min: float = 1e-6,
+    step_max: float = 0.5,
+    max_steps: int = 400,
+    log: bool | None = None,
+    amplitude_min: float = 1e-3,
+    droplets: int | None = 1,
+    locate_folds: bool = True,
+    tol: float = _DEFAULT_TOL,
+    callback: Callable[[PatternState], bool | None] | None = None,
+) -> Branch:
+    """Pseudo-arclength continuation of a steady pattern.
+
+    Parameters
+    ----------
+    start : PatternState
+        A converged pattern (from :func:`steady_state`); its N is kept along the branch, so
+        for ``parameter = "period"`` the grid spacing scales with the period.
+    parameter : str
+        ``"period"``, ``"G=K"`` (both moduli together) or a numeric field of
+        :class:`Parameters` (``"chi"``, ``"G"``, ``"K"``, ``"ell"``, ``"phi_mean"``, ``"phi0"``).
+    bounds : (float or None, float or None)
+        Stop when the parameter reaches one of these values (the last state lies on the bound).
+        Positive parameters are always kept above zero; ``ell`` and ``G`` cannot cross zero
+        (the set of unknowns changes there).
+    direction : {+1, -1}
+        Initial direction of the parameter.
+    step, step_min, step_max : float
+        Initial, minimal and maximal arclength step (``ds^2 = mean(dphi^2) + du^2`` with
+        ``u = log(parameter)`` if ``log`` else ``parameter / |start value|``).
+    max_steps : int
+        Maximal number of continuation steps.
+    log : bool, optional
+        Continue in the logarithm of the parameter (default: True for ``period`` and the
+        moduli, False otherwise).
+    amplitude_min : float
+        Stop when ``max(phi) - min(phi)`` falls below this: the branch has joined the
+        homogeneous state.
+    droplets : int or None
+        Reject steps that change the number of droplets per period from this (None: any).
+    locate_folds : bool
+        Locate each fold by a secant iteration on the parameter component of the tangent.
+    tol : float
+        Newton tolerance (see :func:`steady_state`).
+    callback : callable, optional
+        Called with each new state; returning True stops the continuation.
+
+    Returns
+    -------
+    Branch
+        States, folds and the reason for stopping.
+    """
+    if direction not in (1, -1):
+        raise ParameterError(f"direction = {direction!r}: use +1 or -1")
+    if log is None:
+        log = parameter in ("period", "G", "K", "G=K")
+    cont = _Continuation(start, parameter, bool(log), tol)
+    lo, hi = bounds
+    if parameter in _POSITIVE:
+        floor = 1e-8 if parameter != "period" else 8 * 1e-3
+        lo = floor if lo is None else max(lo, floor)
+    if parameter == "phi_mean" or parameter == "phi0":
+        hi = (1.0 - 1e-6) if hi is None else min(hi, 1.0 - 1e-6)
+    u_lo = -math.inf if lo is None else cont.to_u(lo)
+    u_hi = math.inf if hi is None else cont.to_u(hi)
+
+    Z = cont.pack(start)
+    e_u = np.zeros_like(Z)
+    e_u[-1] = float(direction)
+    tau = cont.tangent(Z, e_u)
+    states = [start]
+    arc = [0.0]
+    dirs = [float(np.sign(tau[-1]))]
+    folds: list[Fold] = []
+    ds = float(step)
+    reason = f"maximum number of steps ({max_steps}) reached"
+    n_interfaces = start.interfaces
+    s_total = 0.0
+
+    def accept(Zn: NDArray, state: PatternState) -> bool:
+        if droplets is not None and state.interfaces != 2 * droplets and state.amplitude >= amplitude_min:
+            return False
+        return True
+
+    for _ in range(max_steps):
+        final = False
+        while True:
+            ds_eff = ds
+            u_next = Z[-1] + ds_eff * tau[-1]
+            bound = None
+            if u_next > u_hi and tau[-1] > 0:
+                bound = u_hi
+            elif u_next < u_lo and tau[-1] < 0:
+                bound = u_lo
+            if bound is not None:
+                ds_eff = (bound - Z[-1]) / tau[-1]
+                Zp = Z + ds_eff * tau
+                row = np.zeros_like(Z)
+                row[-1] = 1.0
+                Zn, iters, ok = cont.correct(Zp, row, bound)
+            else:
+                Zp = Z + ds_eff * tau
+                row = cont.weights * tau
+                Zn, iters, ok = cont.correct(Zp, row, float(np.dot(row, Zp)))
+            if ok:
+                dist = math.sqrt(float(np.dot(cont.weights * (Zn - Zp), Zn - Zp)))
+                new_state = cont.state(Zn, iters)
+                if dist <= max(2.0 * ds_eff, 1e-10) and accept(Zn, new_state):
+                    final = bound is not None
+                    break
+            ds *= 0.5
+            if ds < step_min:
+                reason = "step size fell below step_min (no convergence)"
+                break
+        else:  # pragma: no cover - loop always breaks
+            pass
+        if ds < step_min:
+            break
+        tau_new = cont.tangent(Zn, tau)
+        step_len = math.sqrt(float(np.dot(cont.weights * (Zn - Z), Zn - Z)))
+        if locate_folds and np.sign(tau_new[-1]) != np.sign(tau[-1]) and tau[-1] != 0.0:
+            fold = _locate_fold(cont, Z, tau, ds_eff, tau_new)
+            if fold is not None:
+                Zf, fold_state = fold
+                s_f = s_total + math.sqrt(float(np.dot(cont.weights * (Zf - Z), Zf - Z)))
+                states.append(fold_state)
+                arc.append(s_f)
+                dirs.append(0.0)
+                folds.append(Fold(parameter, cont.to_p(float(Zf[-1])), fold_state, len(states) - 1))
+        elif np.sign(tau_new[-1]) != np.sign(tau[-1]):
+            folds.append(Fold(parameter, cont.to_p(float(Zn[-1])), new_state, len(states)))
+        s_total += step_len
+        Z, tau = Zn, tau_new
+        states.append(new_state)
+        arc.append(s_total)
+        dirs.append(float(np.sign(tau[-1])))
+        if callback is not None and callback(new_state):
+            reason = "stopped by callback"
+            break
+        if final:
+            reason = f"reached the bound {parameter} = {cont.to_p(float(Z[-1])):.6g}"
+            break
+        if new_state.amplitude < amplitude_min:
+            reason = (f"joined the homogeneous state near {parameter} = "
+                      f"{cont.to_p(float(Z[-1])):.6g} (amplitude {new_state.amplitude:.2g})")
+            break
+        if iters <= 3:
+            ds = min(ds * 1.5, step_max)
+        elif iters >= 7:
+            ds = max(ds * 0.6, step_min)
+    del n_interfaces
+    return Branch(parameter, states, folds, reason, np.array(arc), np.array(dirs))
+
+
+def _locate_fold(
+    cont: _Continuation, Z: NDArray, tau: NDArray, ds: float, tau_end: NDArray
+) -> tuple[NDArray, PatternState] | None:
+    """Secant (Illinois) iteration on the parameter component of the tangent along the arc."""
+    a, b = 0.0, ds
+    ga, gb = float(tau[-1]), float(tau_end[-1])
+    best = None
+    side = 0
+    for _ in range(14):
+        c = b - gb * (b - a) / (gb - ga) if gb != ga else 0.5 * (a + b)
+        if not (min(a, b) < c < max(a, b)):
+            c = 0.5 * (a + b)
+        Zp = Z + c * tau
+        row = cont.weights * tau
+        Zc, iters, ok = cont.correct(Zp, row, float(np.dot(row, Zp)))
+        if not ok:
+            return best
+        tc = cont.tangent(Zc, tau)
+        gc = float(tc[-1])
+        best = (Zc, cont.state(Zc, iters))
+        if abs(gc) < 1e-7 or abs(b - a) < 1e-10 * max(ds, 1e-12):
+            return best
+        if np.sign(gc) == np.sign(gb):
+            b, gb = c, gc
+            if side == -1:
+                ga *= 0.5
+            side = -1
+        else:
+            a, ga = c, gc
+            if side == 1:
+                gb *= 0.5
+            side = 1
+    return best

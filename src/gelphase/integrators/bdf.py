@@ -151,7 +151,7 @@ class BDFIntegrator(Integrator):
         Step-size floor; below it the integration fails with :class:`IntegrationError`.
     newton_tol : float
         Newton iterations stop when the estimated remaining error, in the norm of the local
-        error test (weights ``atol + rtol |y|``), is below this (0.05, as ``ode15s``).
+        error test (weights ``atol + rtol |y|``), is below this (0.1, as CVODE).
     """
 
     name: ClassVar[str] = "bdf"
@@ -173,7 +173,7 @@ class BDFIntegrator(Integrator):
         refactor_threshold: float = 0.3,
         linear_solver: str = "block",
         min_step: float = 1e-14,
-        newton_tol: float = 0.05,
+        newton_tol: float = 0.1,
     ) -> None:
         super().__init__(
             disc, t0, y0, rtol=rtol, atol=atol, max_step=max_step, first_step=first_step, check=check
