@@ -1091,7 +1091,7 @@ def continue_branch(
     max_steps: int = 400,
     log: bool | None = None,
     amplitude_min: float = 1e-3,
-    droplets: int | None = 1,
+    droplets: int | None = None,
     locate_folds: bool = True,
     tol: float = _DEFAULT_TOL,
     callback: Callable[[PatternState], bool | None] | None = None,
@@ -1124,7 +1124,9 @@ def continue_branch(
         Stop when ``max(phi) - min(phi)`` falls below this: the branch has joined the
         homogeneous state.
     droplets : int or None
-        Reject steps that change the number of droplets per period from this (None: any).
+        Stop when the number of droplets per period differs from this (None: follow the branch
+        through such changes; past a fold a branch often continues as a pattern with more
+        droplets per period).
     locate_folds : bool
         Locate each fold by a secant iteration on the parameter component of the tangent.
     tol : float
@@ -1161,13 +1163,7 @@ def continue_branch(
     folds: list[Fold] = []
     ds = float(step)
     reason = f"maximum number of steps ({max_steps}) reached"
-    n_interfaces = start.interfaces
     s_total = 0.0
-
-    def accept(Zn: NDArray, state: PatternState) -> bool:
-        if droplets is not None and state.interfaces != 2 * droplets and state.amplitude >= amplitude_min:
-            return False
-        return True
 
     for _ in range(max_steps):
         final = False
@@ -1192,7 +1188,7 @@ def continue_branch(
             if ok:
                 dist = math.sqrt(float(np.dot(cont.weights * (Zn - Zp), Zn - Zp)))
                 new_state = cont.state(Zn, iters)
-                if dist <= max(2.0 * ds_eff, 1e-10) and accept(Zn, new_state):
+                if dist <= max(2.0 * abs(ds_eff), 1e-10):
                     final = bound is not None
                     break
             ds *= 0.5
@@ -1227,6 +1223,11 @@ def continue_branch(
         if final:
             reason = f"reached the bound {parameter} = {cont.to_p(float(Z[-1])):.6g}"
             break
+        if (droplets is not None and new_state.interfaces != 2 * droplets
+                and new_state.amplitude >= amplitude_min):
+            reason = (f"the number of droplets per period changed to {new_state.interfaces // 2} "
+                      f"at {parameter} = {cont.to_p(float(Z[-1])):.6g}")
+            break
         if new_state.amplitude < amplitude_min:
             reason = (f"joined the homogeneous state near {parameter} = "
                       f"{cont.to_p(float(Z[-1])):.6g} (amplitude {new_state.amplitude:.2g})")
@@ -1235,7 +1236,6 @@ def continue_branch(
             ds = min(ds * 1.5, step_max)
         elif iters >= 7:
             ds = max(ds * 0.6, step_min)
-    del n_interfaces
     return Branch(parameter, states, folds, reason, np.array(arc), np.array(dirs))
 
 
@@ -1272,3 +1272,516 @@ def _locate_fold(
                 gb *= 0.5
             side = 1
     return best
+
+
+# ------------------------------------------------------------------------- Bloch spectra
+@dataclass(frozen=True)
+class BlochSpectrum:
+    """Leading growth rates of Bloch perturbations with wavenumber ``q`` of one pattern.
+
+    Attributes
+    ----------
+    q : float
+        Bloch wavenumber (``q lambda`` is the phase advance per period).
+    growth_rates : numpy.ndarray
+        Complex growth rates, largest real part first (the neutral modes excluded).
+    excluded : dict
+        At ``q = 0``: ``{"mass": s, "translation": s}``, the rates of the removed modes (the
+        translation rate is the grid's pinning of the pattern, zero in the continuum).
+    """
+
+    q: float
+    growth_rates: NDArray[np.complex128]
+    excluded: dict[str, complex] = field(default_factory=dict)
+
+    @property
+    def max_growth(self) -> float:
+        """Largest real part of the growth rates."""
+        return float(np.max(self.growth_rates.real)) if self.growth_rates.size else -math.inf
+
+
+def _growth_bound(state: PatternState) -> float:
+    """A shift above the rightmost eigenvalue: the largest local spinodal growth rate."""
+    p = state.params
+    phi = np.linspace(state.phi_min, state.phi_max, 201)
+    Df = 2.0 * p.chi - 1.0 / phi - 1.0 / (1.0 - phi)
+    pref = (1.0 - phi) * (phi**2 if p.flux == "A" else phi)
+    return float(max(np.max(pref * np.maximum(Df, 0.0) ** 2 / 4.0), 0.0))
+
+
+def _neutral_modes(values: NDArray, phi_vectors: NDArray, state: PatternState) -> tuple[int, int]:
+    """Indices of the mass mode (non-zero mean) and translation mode (overlap with phi_x)."""
+    n = phi_vectors.shape[0]
+    norms = np.linalg.norm(phi_vectors, axis=0) + 1e-300
+    mean_part = np.abs(phi_vectors.sum(axis=0)) / (math.sqrt(n) * norms)
+    i_mass = int(np.argmax(mean_part))
+    phi = state.phi
+    phix = np.roll(phi, -1) - np.roll(phi, 1)
+    overlap = np.abs(phix.conj() @ phi_vectors) / (np.linalg.norm(phix) * norms)
+    overlap[i_mass] = -1.0
+    i_trans = int(np.argmax(overlap))
+    return i_mass, i_trans
+
+
+def bloch_growth_rates(
+    state: PatternState,
+    q: float,
+    *,
+    n_modes: int = 6,
+    method: Literal["auto", "dense", "sparse"] = "auto",
+    shift: float | None = None,
+) -> BlochSpectrum:
+    """Growth rates of perturbations ``exp(i q x) p(x)``, p of period lambda, of a pattern.
+
+    Parameters
+    ----------
+    state : PatternState
+        A steady pattern.
+    q : float
+        Bloch wavenumber; only ``q mod 2 pi/lambda`` matters and ``-q`` gives the conjugate
+        spectrum. ``q = 2 pi j / (m lambda)`` are the perturbations spanning ``m`` periods.
+    n_modes : int
+        Number of leading growth rates returned.
+    method : {"auto", "dense", "sparse"}
+        ``"dense"``: all eigenvalues of the Schur-reduced matrix ``A(q)``; ``"sparse"``:
+        shift-invert Arnoldi for the generalised problem ``J(q) v = s M v`` about a shift above
+        the rightmost eigenvalue (so the eigenvalues nearest it are the leading ones);
+        ``"auto"``: dense for N <= 128.
+    shift : float, optional
+        Shift of the sparse method (default: an upper estimate of the largest growth rate).
+
+    Returns
+    -------
+    BlochSpectrum
+    """
+    theta = float(q) * state.period
+    theta = math.remainder(theta, 2.0 * math.pi)
+    if abs(theta) < 1e-14:
+        theta = 0.0
+    if abs(abs(theta) - math.pi) < 1e-14:
+        theta = math.pi
+    at_zero = theta == 0.0
+    n = state.n_points
+    b = state.disc.n_fields
+    if method == "auto":
+        method = "dense" if n <= 128 else "sparse"
+    excluded: dict[str, complex] = {}
+    if method == "dense":
+        A = _reduced_matrix(state, theta)
+        if at_zero:
+            values, vectors = np.linalg.eig(A)
+            i_mass, i_trans = _neutral_modes(values, vectors, state)
+            excluded = {"mass": complex(values[i_mass]), "translation": complex(values[i_trans])}
+            values = np.delete(values, [i_mass, i_trans])
+        else:
+            values = np.linalg.eigvals(A)
+    elif method == "sparse":
+        J = _twisted_jacobian(state, theta).tocsc()
+        M = sp.diags(state.disc.mass_diagonal).tocsc()
+        sigma = (_growth_bound(state) + 1e-3) * 1.5 if shift is None else float(shift)
+        dtype = float if theta in (0.0, math.pi) else complex
+        lu = spla.splu((J - sigma * M).astype(dtype).tocsc())
+        op = spla.LinearOperator(J.shape, matvec=lambda v: lu.solve(M @ v), dtype=dtype)
+        k = min(n_modes + (2 if at_zero else 0) + 2, J.shape[0] - 2)
+        theta_ev, vecs = spla.eigs(op, k=k, which="LM", tol=1e-13, maxiter=20 * J.shape[0])
+        keep = np.abs(theta_ev) > 0
+        values = sigma + 1.0 / theta_ev[keep]
+        vecs = vecs[:, keep]
+        if at_zero:
+            i_mass, i_trans = _neutral_modes(values, vecs[::b], state)
+            excluded = {"mass": complex(values[i_mass]), "translation": complex(values[i_trans])}
+            values = np.delete(values, [i_mass, i_trans])
+    else:
+        raise ValueError(f"method = {method!r}: choose 'auto', 'dense' or 'sparse'")
+    values = values[np.argsort(-values.real)][:n_modes]
+    return BlochSpectrum(float(q), values.astype(complex), excluded)
+
+
+@dataclass(frozen=True)
+class PatternStability:
+    """Linear stability of one pattern against Bloch perturbations.
+
+    Attributes
+    ----------
+    period : float
+        The pattern's period.
+    q : numpy.ndarray
+        Bloch wavenumbers examined, in ``[0, pi / lambda]``.
+    growth : numpy.ndarray
+        Largest growth rate (real part) at each ``q``.
+    pinning : float
+        Rate of the translation mode at ``q = 0`` (the grid's pinning; zero in the continuum).
+        Growth rates below ``tol + 2 |pinning|`` are counted as neutral.
+    tol : float
+        Absolute tolerance on the growth rates.
+    """
+
+    period: float
+    q: NDArray[np.float64]
+    growth: NDArray[np.float64]
+    pinning: float
+    tol: float
+
+    @property
+    def threshold(self) -> float:
+        """Growth rates at or below this count as not growing."""
+        return self.tol + 2.0 * abs(self.pinning)
+
+    @property
+    def max_growth(self) -> float:
+        return float(np.max(self.growth))
+
+    @property
+    def q_max(self) -> float:
+        """Bloch wavenumber of the largest growth rate."""
+        return float(self.q[int(np.argmax(self.growth))])
+
+    @property
+    def stable(self) -> bool:
+        """True if no Bloch perturbation grows."""
+        return bool(self.max_growth <= self.threshold)
+
+    @property
+    def most_unstable_periods(self) -> float:
+        """``2 pi / (q_max lambda)``: periods spanned by the fastest perturbation (2 = the
+        neighbour-exchange (coarsening) mode, inf = every period alike)."""
+        qm = self.q_max
+        return math.inf if qm == 0.0 else 2.0 * math.pi / (qm * self.period)
+
+    def summary(self) -> dict[str, Any]:
+        m = self.most_unstable_periods
+        return {
+            "stable": self.stable,
+            "max_growth": self.max_growth,
+            "q_max": self.q_max,
+            "periods_spanned": None if math.isinf(m) else m,
+            "pinning_rate": self.pinning,
+            "threshold": self.threshold,
+            "q": self.q.tolist(),
+            "growth": self.growth.tolist(),
+        }
+
+
+def bloch_wavenumbers(period: float, *, m: int | None = None, n_q: int = 8) -> NDArray[np.float64]:
+    """Bloch wavenumbers in ``[0, pi/lambda]``: ``2 pi j/(m lambda)`` for ``j <= m/2`` if ``m``
+    is given, otherwise ``n_q + 1`` equispaced values ``pi j / (n_q lambda)``."""
+    if m is not None:
+        if int(m) < 1:
+            raise ParameterError(f"m = {m!r} is out of range: m must be >= 1")
+        j = np.arange(int(m) // 2 + 1)
+        return 2.0 * np.pi * j / (int(m) * period)
+    if int(n_q) < 1:
+        raise ParameterError(f"n_q = {n_q!r} is out of range: n_q must be >= 1")
+    return np.pi * np.arange(int(n_q) + 1) / (int(n_q) * period)
+
+
+def pattern_stability(
+    state: PatternState,
+    *,
+    m: int | None = None,
+    n_q: int = 8,
+    tol: float = 1e-10,
+    method: Literal["auto", "dense", "sparse"] = "auto",
+) -> PatternStability:
+    """Stability of a pattern against perturbations spanning any number of periods.
+
+    Parameters
+    ----------
+    state : PatternState
+        A steady pattern.
+    m : int, optional
+        Examine exactly the perturbations that fit ``m`` periods, ``q = 2 pi j/(m lambda)``.
+    n_q : int
+        Otherwise ``n_q + 1`` equispaced ``q`` in ``[0, pi/lambda]`` (``n_q = 8`` contains
+        ``m`` = 1, 2, 4, 8 and 16).
+    tol : float
+        Growth rates up to ``tol + 2 |pinning rate|`` count as neutral.
+    method : {"auto", "dense", "sparse"}
+        Eigenvalue method (:func:`bloch_growth_rates`).
+
+    Returns
+    -------
+    PatternStability
+    """
+    qs = bloch_wavenumbers(state.period, m=m, n_q=n_q)
+    growth = np.empty(qs.size)
+    pinning = 0.0
+    for k, q in enumerate(qs):
+        spec = bloch_growth_rates(state, float(q), n_modes=4, method=method)
+        growth[k] = spec.max_growth
+        if "translation" in spec.excluded:
+            pinning = float(spec.excluded["translation"].real)
+    return PatternStability(state.period, qs, growth, pinning, float(tol))
+
+
+# ------------------------------------------------------------------------- period scans
+def _default_start_period(params: Parameters) -> float:
+    """A period at which a one-droplet pattern is expected: 1.5 times the fastest wavelength."""
+    k_star, _ = st.most_unstable_wavenumber(params)
+    k_star = float(k_star)
+    if not (k_star > 0 and math.isfinite(k_star)):
+        k_star = math.sqrt(max(float(st.dispersion_coefficients(params).Df), 0.05) / 2.0)
+    return 1.5 * 2.0 * math.pi / k_star
+
+
+def _solve_near(
+    params: Parameters, period: float, dx: float, previous: PatternState | None, tol: float,
+    droplets: int | None = 1,
+) -> PatternState:
+    """Steady state at ``period`` with N = round(period/dx), from ``previous`` if given."""
+    n = max(int(round(period / dx)), 16)
+    if previous is not None:
+        return steady_state(params, period, n_points=n, initial=previous, tol=tol,
+                            droplets=droplets)
+    return steady_state(params, period, n_points=n, tol=tol, droplets=droplets)
+
+
+def scan_periods(
+    params: Parameters,
+    periods: ArrayLike,
+    *,
+    dx: float = 0.5,
+    start: PatternState | float | None = None,
+    tol: float = _DEFAULT_TOL,
+    max_refinements: int = 5,
+) -> list[PatternState | None]:
+    """One-droplet patterns at the given periods, each on a grid with ``dx ~ dx``.
+
+    Natural continuation: starting from ``start`` (a state, a period, or by default the
+    requested period nearest 1.5 times the fastest-growing wavelength ``2 pi / k*``), each
+    period is solved from its neighbour's state (resampled), with up to ``max_refinements``
+    bisections of a step that fails. Where the one-droplet branch ends (a fold in the
+    period, or its join with the homogeneous state) the remaining entries are None.
+
+    Returns
+    -------
+    list of PatternState or None
+        In the order of ``periods``.
+    """
+    lam = np.asarray(periods, dtype=float).ravel()
+    if lam.size == 0 or np.any(~np.isfinite(lam)) or np.any(lam <= 0):
+        raise ParameterError("periods must be positive and finite")
+    order = np.argsort(lam)
+    sorted_lam = lam[order]
+    out: list[PatternState | None] = [None] * lam.size
+    # the start state
+    if isinstance(start, PatternState):
+        seed = start
+    else:
+        target = float(start) if start is not None else _default_start_period(params)
+        candidates = sorted(sorted_lam, key=lambda v: abs(math.log(v / target)))
+        seed = None
+        try:
+            seed = _solve_near(params, target, dx, None, tol)
+        except PatternError:
+            for v in candidates:
+                try:
+                    seed = _solve_near(params, float(v), dx, None, tol)
+                    break
+                except PatternError:
+                    continue
+        if seed is None:
+            return out
+    i0 = int(np.searchsorted(sorted_lam, seed.period))
+
+    def march(indices: Iterable[int]) -> None:
+        prev = seed
+        for i in indices:
+            target = float(sorted_lam[i])
+            state = _march_to(params, prev, target, dx, tol, max_refinements)
+            if state is None:
+                return
+            out[order[i]] = state
+            prev = state
+
+    march(range(i0, lam.size))
+    march(range(i0 - 1, -1, -1))
+    return out
+
+
+def _march_to(
+    params: Parameters, prev: PatternState, target: float, dx: float, tol: float, depth: int
+) -> PatternState | None:
+    try:
+        return _solve_near(params, target, dx, prev, tol)
+    except PatternError:
+        if depth <= 0:
+            return None
+    mid = math.sqrt(prev.period * target)
+    half = _march_to(params, prev, mid, dx, tol, depth - 1)
+    if half is None:
+        return None
+    return _march_to(params, half, target, dx, tol, depth - 1)
+
+
+def energy_per_length(state: PatternState) -> float:
+    """Free energy per unit length ``F / lambda`` of a pattern (:attr:`PatternState.energy_density`)."""
+    return state.energy_density
+
+
+@dataclass(frozen=True)
+class EquilibriumPeriod:
+    """The period minimising the free energy per unit length among one-droplet patterns.
+
+    Attributes
+    ----------
+    period : float
+        ``lambda_eq`` (inf if ``E`` still decreases where the search stopped).
+    energy_density : float
+        ``E(lambda_eq)`` (or at the last period examined).
+    state : PatternState or None
+        The pattern at ``lambda_eq`` (or the last one examined).
+    found : bool
+        A finite interior minimum was located.
+    periods, energies : numpy.ndarray
+        The samples of ``E(lambda)`` visited by the search (sorted by period).
+    message : str
+        How the search ended.
+    """
+
+    period: float
+    energy_density: float
+    state: PatternState | None
+    found: bool
+    periods: NDArray[np.float64]
+    energies: NDArray[np.float64]
+    message: str
+
+
+def equilibrium_period(
+    params: Parameters,
+    *,
+    dx: float = 0.5,
+    guess: float | None = None,
+    bounds: tuple[float, float] = (4.0, 2000.0),
+    factor: float = 1.2,
+    rtol: float = 1e-5,
+    start: PatternState | None = None,
+    tol: float = _DEFAULT_TOL,
+    allow_inconsistent: bool = False,
+) -> EquilibriumPeriod:
+    """The period ``lambda_eq`` that minimises the free energy per unit length.
+
+    The search marches downhill in ``E(lambda)`` with steps of ``factor`` (each state on a grid
+    with spacing ``~ dx``) until ``E`` rises, then minimises ``E`` by Brent's method on the
+    bracketing interval with the number of grid points fixed (so ``E`` is a smooth function of
+    the period there).
+
+    Parameters
+    ----------
+    params : Parameters
+        Model parameters; the model must be energy-consistent (:func:`is_energy_consistent`),
+        otherwise steady states are not critical points of ``F`` and ``lambda_eq`` has no
+        meaning (override with ``allow_inconsistent``).
+    dx : float
+        Target grid spacing.
+    guess : float, optional
+        Start period (default: that of ``start``, else 1.5 times ``2 pi / k*``).
+    bounds : (float, float)
+        Periods outside which the search stops (``found = False``).
+    factor : float
+        Ratio of successive periods while bracketing.
+    rtol : float
+        Relative tolerance on ``lambda_eq``.
+    start : PatternState, optional
+        A pattern to start from.
+
+    Returns
+    -------
+    EquilibriumPeriod
+    """
+    from scipy.optimize import minimize_scalar
+
+    if not (is_energy_consistent(params) or allow_inconsistent):
+        raise ParameterError(
+            f"{params} is not a gradient flow of the free energy (flux form A with ell = 0, "
+            "G = 0 or the variational stress is): its steady patterns are not critical points "
+            "of F, so lambda_eq is not defined. Use stress='variational' (or "
+            "allow_inconsistent=True)"
+        )
+    lo, hi = bounds
+    if start is not None and start.params != params:
+        start = start.with_params(params)
+    if guess is None:
+        guess = start.period if start is not None else _default_start_period(params)
+    guess = float(np.clip(guess, lo, hi))
+    samples: dict[float, PatternState] = {}
+
+    def solve(period: float, prev: PatternState | None) -> PatternState | None:
+        st_ = _march_to(params, prev, period, dx, tol, 3) if prev is not None else None
+        if st_ is None and prev is None:
+            try:
+                st_ = _solve_near(params, period, dx, None, tol)
+            except PatternError:
+                st_ = None
+        if st_ is not None:
+            samples[st_.period] = st_
+        return st_
+
+    s0 = solve(guess, start)
+    if s0 is None:
+        raise PatternError(f"no one-droplet pattern at the start period {guess:g} for {params}")
+    s1 = solve(min(guess * factor, hi), s0)
+    if s1 is None or s1.energy_density > s0.energy_density:
+        direction = -1
+        s1 = solve(max(guess / factor, lo), s0)
+        if s1 is not None and s1.energy_density > s0.energy_density:
+            # s0 is already bracketed
+            bracket = (s1, s0, samples[min(guess * factor, hi)] if min(guess * factor, hi) in samples else None)
+        else:
+            bracket = None
+    else:
+        direction = +1
+        bracket = None
+    message = ""
+    if bracket is None or bracket[2] is None:
+        prev2, prev1 = s0, s1
+        if prev1 is None:
+            return _eq_result(samples, None, False, "no pattern next to the start period")
+        while True:
+            nxt_period = prev1.period * factor ** direction
+            if nxt_period > hi or nxt_period < lo:
+                return _eq_result(samples, prev1, False,
+                                  f"E still decreasing at the bound period {prev1.period:.6g}")
+            nxt = solve(nxt_period, prev1)
+            if nxt is None:
+                return _eq_result(
+                    samples, prev1, False,
+                    f"E still decreasing where the one-droplet branch ends (period "
+                    f"{prev1.period:.6g}); no interior minimum")
+            if nxt.energy_density > prev1.energy_density:
+                bracket = (prev2, prev1, nxt)
+                break
+            prev2, prev1 = prev1, nxt
+    a_state, mid_state, c_state = bracket
+    a, c = sorted((a_state.period, c_state.period))
+    n_fixed = mid_state.n_points
+    cache: dict[float, PatternState] = {}
+
+    def energy(period: float) -> float:
+        nearest = min([mid_state, *cache.values()], key=lambda s: abs(s.period - period))
+        try:
+            st_ = steady_state(params, period, n_points=n_fixed, initial=nearest, tol=tol)
+        except PatternError:
+            return math.inf
+        cache[period] = st_
+        return st_.energy_density
+
+    res = minimize_scalar(energy, bounds=(a, c), method="bounded",
+                          options={"xatol": rtol * mid_state.period})
+    best = cache.get(float(res.x))
+    if best is None:
+        best = min(cache.values(), key=lambda s: s.energy_density) if cache else mid_state
+    samples.update({s.period: s for s in cache.values()})
+    message = message or f"minimum bracketed in [{a:.6g}, {c:.6g}], Brent converged"
+    return _eq_result(samples, best, True, message)
+
+
+def _eq_result(samples: dict[float, PatternState], state: PatternState | None, found: bool,
+               message: str) -> EquilibriumPeriod:
+    periods = np.array(sorted(samples))
+    energies = np.array([samples[p].energy_density for p in periods])
+    if state is None:
+        return EquilibriumPeriod(math.nan, math.nan, None, False, periods, energies, message)
+    return EquilibriumPeriod(state.period if found else math.inf, state.energy_density, state,
+                             found, periods, energies, message)

@@ -405,6 +405,7 @@ class BDFIntegrator(Integrator):
             "jac_current": self.jac_current,
             "jac_age": self.jac_age,
             "c_lu": self.c_lu if self.lu is not None else np.nan,
+            "newton_rate": self._rate,
             "stats": self.stats.as_dict(),
         }
 
@@ -425,5 +426,6 @@ class BDFIntegrator(Integrator):
         else:
             self.lu = None
             self.c_lu = np.nan
+        self._rate = float(state["newton_rate"])
         for key, value in stats.items():
             setattr(self.stats, key, type(getattr(self.stats, key))(value))
