@@ -68,8 +68,60 @@ def _rescale_matrix(order: int, factor: float) -> NDArray:
 def _change_step(D: NDArray, order: int, factor: float) -> None:
     r = _rescale_matrix(order, factor)
     u = _rescale_matrix(order, 1.0)
-    ru = r @ u
-    D[: order + 1] = ru.T @ D[: order + 1]
+    _apply_rescaling(D, order, np.ascontiguousarray((r @ u).T))
+
+
+@numba.njit(cache=True)
+def _apply_rescaling(D, order, m):
+    """``D[:order+1] = m @ D[:order+1]`` (row by row, contiguous)."""
+    n = D.shape[1]
+    new = np.zeros((order + 1, n))
+    for i in range(order + 1):
+        for k in range(order + 1):
+            w = m[i, k]
+            for j in range(n):
+                new[i, j] += w * D[k, j]
+    D[: order + 1] = new
+
+
+@numba.njit(cache=True)
+def _predict(D, order, weights, atol, rtol, y_pred, psi, scale):
+    """Predictor ``y_pred = sum D[:order+1]``, ``psi = sum_i weights[i] D[i]``, error weights."""
+    n = D.shape[1]
+    for j in range(n):
+        y_pred[j] = D[0, j]
+        psi[j] = 0.0
+    for i in range(1, order + 1):
+        w = weights[i]
+        for j in range(n):
+            y_pred[j] += D[i, j]
+            psi[j] += w * D[i, j]
+    for j in range(n):
+        scale[j] = atol + rtol * abs(y_pred[j])
+
+
+@numba.njit(cache=True)
+def _scaled_norm(v, y, atol, rtol, const, b):
+    """RMS over the phi rows of ``const v / (atol + rtol |y|)``."""
+    acc = 0.0
+    count = 0
+    for j in range(0, v.size, b):
+        e = const * v[j] / (atol + rtol * abs(y[j]))
+        acc += e * e
+        count += 1
+    return np.sqrt(acc / count)
+
+
+@numba.njit(cache=True)
+def _update_differences(D, order, d):
+    """Backward differences after an accepted step with correction ``d``."""
+    n = D.shape[1]
+    for j in range(n):
+        D[order + 2, j] = d[j] - D[order + 1, j]
+        D[order + 1, j] = d[j]
+    for i in range(order, -1, -1):
+        for j in range(n):
+            D[i, j] += D[i + 1, j]
 
 
 class _SparseLU:
@@ -87,10 +139,9 @@ class _SparseLU:
 @numba.njit(cache=True)
 def _newton_residual(f, psi, d, b, c, c_lu, out):
     """Newton right-hand side: ``c f - psi - d`` on phi rows, ``c_lu f`` on algebraic rows."""
-    for j in range(f.size):
-        if j % b == 0:
-            out[j] = c * f[j] - psi[j] - d[j]
-        else:
+    for j0 in range(0, f.size, b):
+        out[j0] = c * f[j0] - psi[j0] - d[j0]
+        for j in range(j0 + 1, j0 + b):
             out[j] = c_lu * f[j]
 
 
@@ -99,15 +150,18 @@ def _apply_correction(y, d, dy, scale, b, factor):
     """y += dy, d += dy (phi rows damped by ``factor``); returns (norm of dy, phi admissible)."""
     acc = 0.0
     ok = True
-    for j in range(y.size):
-        step = dy[j]
-        if j % b == 0:
-            step *= factor
-        y[j] += step
-        d[j] += step
-        acc += (step / scale[j]) ** 2
-        if j % b == 0 and not (0.0 < y[j] < 1.0):
+    for j0 in range(0, y.size, b):
+        step = dy[j0] * factor
+        y[j0] += step
+        d[j0] += step
+        acc += (step / scale[j0]) ** 2
+        if not (0.0 < y[j0] < 1.0):
             ok = False
+        for j in range(j0 + 1, j0 + b):
+            step = dy[j]
+            y[j] += step
+            d[j] += step
+            acc += (step / scale[j]) ** 2
     norm = np.sqrt(acc / y.size)
     if not np.isfinite(norm):
         ok = False
@@ -204,6 +258,9 @@ class BDFIntegrator(Integrator):
         self.D[0] = self.y
         self.D[1] = ydot0 * self.h
         self.n_equal_steps = 0
+        self._y_pred = np.empty_like(self.y)
+        self._psi = np.empty_like(self.y)
+        self._scale = np.empty_like(self.y)
         self.jac = self._jacobian(self.y)
         self.jac_current = True
         self.jac_age = 0
@@ -296,9 +353,8 @@ class BDFIntegrator(Integrator):
             order = self.order
             t_new = self.t + self.h
             D = self.D
-            y_pred = D[: order + 1].sum(axis=0)
-            scale = self.atol + self.rtol * np.abs(y_pred)
-            psi = (D[1 : order + 1].T @ _GAMMA[1 : order + 1]) / self.alpha[order]
+            y_pred, psi, scale = self._y_pred, self._psi, self._scale
+            _predict(D, order, _GAMMA / self.alpha[order], self.atol, self.rtol, y_pred, psi, scale)
             c = self.h / self.alpha[order]
 
             converged = False
@@ -325,9 +381,7 @@ class BDFIntegrator(Integrator):
                 self._reject(0.5)
                 continue
 
-            scale = self.atol + self.rtol * np.abs(y_new)
-            error = self.error_const[order] * d
-            error_norm = self._norm(error / scale)
+            error_norm = _scaled_norm(d, y_new, self.atol, self.rtol, self.error_const[order], self._b)
             if error_norm > 1.0:
                 factor = max(MIN_FACTOR, SAFETY * error_norm ** (-1.0 / (order + 1)))
                 self.stats.error_test_failures += 1
@@ -341,10 +395,7 @@ class BDFIntegrator(Integrator):
         self.y = y_new
         self.jac_current = False
         self.jac_age += 1
-        D[order + 2] = d - D[order + 1]
-        D[order + 1] = d
-        for i in reversed(range(order + 1)):
-            D[i] += D[i + 1]
+        _update_differences(D, order, d)
         if self.jac_age >= self.jacobian_max_age:
             self.jac = self._jacobian(y_new)
             self.jac_current = True
@@ -354,11 +405,12 @@ class BDFIntegrator(Integrator):
         self.n_equal_steps += 1
         if self.n_equal_steps < order + 1:
             return
+        args = (y_new, self.atol, self.rtol)
         err_m = (
-            self._norm(self.error_const[order - 1] * D[order] / scale) if order > 1 else np.inf
+            _scaled_norm(D[order], *args, self.error_const[order - 1], self._b) if order > 1 else np.inf
         )
         err_p = (
-            self._norm(self.error_const[order + 1] * D[order + 2] / scale)
+            _scaled_norm(D[order + 2], *args, self.error_const[order + 1], self._b)
             if order < self.max_order
             else np.inf
         )
