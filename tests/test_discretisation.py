@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from gelphase import Parameters, physics
-from gelphase.discretisation import Discretisation, blocks_to_sparse
+from gelphase.discretisation import Discretisation
+from gelphase.linalg import to_sparse
 from gelphase.grid import PeriodicGrid
 from gelphase.stability import growth_rate
 
@@ -172,10 +173,10 @@ def test_phi_dot_of_homogeneous_state_vanishes():
         assert np.abs(disc.phi_dot(np.full(disc.n_points, 0.4))).max() < 1e-12
 
 
-def test_blocks_to_sparse_layout():
+def test_jacobian_block_layout():
     disc = make(ell=2.0)
     y = disc.consistent_state(np.full(disc.n_points, 0.4) + 0.01 * np.cos(disc.grid.x))
-    A = blocks_to_sparse(disc.jacobian(y)).toarray()
+    A = to_sparse(disc.jacobian(y)).toarray()
     b = disc.n_fields
     # phi row 0 depends on phi at points N-2, N-1, 0, 1, 2 (periodic five-point stencil)
     cols = np.nonzero(A[0, 0::b])[0]

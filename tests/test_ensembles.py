@@ -1,5 +1,6 @@
 """Sweeps: validation, seeds, run files, manifest, serial vs Dask execution, collation, commands."""
 
+import importlib.util
 import json
 import os
 import shutil
@@ -209,7 +210,9 @@ def test_two_worker_local_cluster_gives_the_serial_result(reference, tmp_path):
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         assert all(w.startswith("tcp://127.0.0.1:") for w in client.nthreads())
         assert set(client.nthreads().values()) == {1} and len(client.nthreads()) == 2
-        status = run_sweep(tiny_spec(), tmp_path / "sweep", client=client, progress=False)
+        # as with --scheduler: the sweep connects to the running cluster by its address
+        status = run_sweep(tiny_spec(), tmp_path / "sweep", scheduler=cluster.scheduler_address,
+                           progress=False)
         workers = set(client.run(os.getpid).values())
     assert status.finished and status.complete == 6
     xr.testing.assert_identical(comparable(collate(tmp_path / "sweep")), reference[1])
@@ -342,9 +345,52 @@ def test_status_and_collate_commands(reference, tmp_path, capsys):
         np.testing.assert_allclose(ds.phi_final.sel(G=0.005).mean("x"), 0.4, rtol=1e-10)
     assert main(["status", str(tmp_path / "nowhere")]) == 2
     assert "is not a sweep directory" in capsys.readouterr().err
-    if True:  # zarr is optional
-        try:
-            import zarr  # noqa: F401
-        except ImportError:
-            assert main(["collate", str(directory), "--format", "zarr"]) == 2
-            assert "needs the 'zarr' package" in capsys.readouterr().err
+    if importlib.util.find_spec("zarr") is None:  # zarr is optional
+        assert main(["collate", str(directory), "--format", "zarr"]) == 2
+        assert "needs the 'zarr' package" in capsys.readouterr().err
+
+
+def test_interrupted_run_with_an_unusable_checkpoint_is_restarted(reference, tmp_path):
+    from gelphase.io import RunDirectory
+    from gelphase.simulation import Simulation
+
+    directory = tmp_path / "sweep"
+    shutil.copytree(reference[0], directory)
+    task = tiny_spec().tasks(directory)[2]
+    out = Path(task.output)
+    out.unlink()
+    sim = Simulation(Parameters.from_dict(task.parameters), seed=task.seed, **task.simulation)
+    parts = RunDirectory(out)
+    parts.create(sim.config())
+    parts.write_checkpoint({"next_index": np.int64(3)})  # not a state the integrator can use
+    assert sweep_status(directory).states[task.run_id].state == "interrupted"
+    run_sweep(tiny_spec(), directory, serial=True, progress=False)
+    kinds = [e["event"] for e in dict(run_logs(directory))[task.run_id]]
+    assert kinds[-3:] == ["resume", "restart", "complete"]
+    xr.testing.assert_identical(comparable(collate(directory)), reference[1])
+
+
+def test_ensemble_without_axes_and_a_string_axis(tmp_path):
+    import tomllib
+
+    data = tomllib.loads(SWEEP)
+    del data["axes"]
+    data["parameters"].update(G=0.01, K=0.01)
+    data["sweep"]["realisations"] = 2
+    plain = parse_sweep(data)
+    assert plain.shape == () and plain.n_runs == 2
+    run_sweep(plain, tmp_path / "plain", serial=True, progress=False)
+    ds = collate(tmp_path / "plain")
+    assert ds.droplet_count.dims == ("realisation", "time") and ds.droplet_count_mean.dims == ("time",)
+    assert ds.point_id.item() == plain.points()[0].id
+
+    data["axes"] = {"flux": ["A", "B"]}
+    data["sweep"]["realisations"] = 1
+    flux = parse_sweep(data)
+    run_sweep(flux, tmp_path / "flux", serial=True, progress=False)
+    collate(tmp_path / "flux")
+    with xr.open_dataset(tmp_path / "flux" / "collated.nc", engine="h5netcdf") as saved:
+        assert list(saved.flux.values) == ["A", "B"]
+        # the same noise seed is never reused across points
+        assert saved.seed.sel(flux="A").item() != saved.seed.sel(flux="B").item()
+        assert (saved.status == 1).all()

@@ -70,7 +70,7 @@ def assert_never_recomputed(directory, allow=()):
         for kind in kinds:
             if kind in FINISHED + ("skip",):
                 seen_finished = True
-            elif kind in ("start", "resume"):
+            elif kind in ("start", "resume", "restart"):
                 assert not seen_finished, (run, kinds)
 
 

@@ -369,7 +369,9 @@ class Discretisation:
 
     def jacobian_sparse(self, y: NDArray[np.float64]) -> sp.csr_matrix:
         """The Jacobian as a scipy sparse matrix (for checks and generic solvers)."""
-        return blocks_to_sparse(self.jacobian(y))
+        from .linalg import to_sparse
+
+        return to_sparse(self.jacobian(y))
 
     # ------------------------------------------------------------- state helpers
     def pack(self, phi: NDArray, *aux: NDArray) -> NDArray[np.float64]:
@@ -469,13 +471,3 @@ class Discretisation:
     def total_mass(self, phi: NDArray) -> float:
         """Network volume ``sum_i phi_i dx`` (conserved by the dynamics)."""
         return float(np.sum(phi) * self.grid.dx)
-
-
-def blocks_to_sparse(blocks: NDArray) -> sp.csr_matrix:
-    """Convert cyclic block-banded storage ``(N, 2p+1, b, b)`` to a sparse matrix."""
-    n, w, b, _ = blocks.shape
-    p = (w - 1) // 2
-    i, d, r, q = np.meshgrid(np.arange(n), np.arange(w), np.arange(b), np.arange(b), indexing="ij")
-    rows = (i * b + r).ravel()
-    cols = (((i + d - p) % n) * b + q).ravel()
-    return sp.csr_matrix((blocks.ravel(), (rows, cols)), shape=(n * b, n * b))

@@ -41,7 +41,8 @@ Sweep file (TOML)::
 
 Seeds. The initial noise of run ``r`` at a parameter point is drawn with the integer seed
 ``SeedSequence(root, spawn_key=(h1, h2, r)).generate_state(1, uint64)[0] >> 1``, where ``h1, h2``
-are two 32-bit words of the point's identifier (a hash of all its parameter values). A run's
+are the first 32 and the next 16 bits of the point's identifier (a hash of all its parameter
+values). A run's
 seed, and so its result, depends only on the root seed, its parameter values and its
 realisation number: not on the order of the axes, on other points, on the number of workers or
 on the order in which runs are executed. Extending a sweep (more axis values, more
@@ -238,8 +239,8 @@ def point_id(params: Parameters) -> str:
 def run_seed(root: int, pid: str, realisation: int) -> int:
     """Integer seed of the initial noise of realisation ``realisation`` at point ``pid``.
 
-    ``SeedSequence(root, spawn_key=(h1, h2, realisation))``, with ``h1, h2`` the 32-bit words of
-    the point identifier, generates one 64-bit word; it is shifted right by one bit so that the
+    ``SeedSequence(root, spawn_key=(h1, h2, realisation))``, with ``h1, h2`` the first 32 and the
+    next 16 bits of the 48-bit point identifier, generates one 64-bit word; it is shifted right by one bit so that the
     seed fits a signed 64-bit netCDF attribute. Independent of scheduling by construction.
     """
     digest = pid[1:]
@@ -653,14 +654,18 @@ def _run_lock(output: Path):
     scheduler, a worker orphaned by a killed driver, two drivers on one directory). The lock is
     released by the kernel when its holder dies. File systems without ``flock`` work unlocked.
     """
-    import fcntl
+    try:
+        import fcntl
+    except ImportError:  # not a POSIX system
+        fcntl = None
 
     path = output.with_name(f".{output.stem}.lock")
     with open(path, "a") as fh:
         locked = False
         try:
-            fcntl.flock(fh, fcntl.LOCK_EX)
-            locked = True
+            if fcntl is not None:
+                fcntl.flock(fh, fcntl.LOCK_EX)
+                locked = True
         except OSError:
             pass
         try:
@@ -749,6 +754,17 @@ def run_one(task: RunTask) -> dict[str, Any]:
                 sim.run(resume=resume)
             except SimulationError:
                 pass  # the failed run's file holds the message
+            except Exception as exc:
+                if not resume:
+                    raise
+                # an unusable checkpoint (e.g. written by another gelphase version): start afresh
+                _log(output, "restart", f"resume failed: {type(exc).__name__}: {exc}")
+                parts.remove()
+                output.with_name(output.name + ".tmp").unlink(missing_ok=True)
+                try:
+                    sim.run()
+                except SimulationError:
+                    pass
             state = inspect_run(output, seed=task.seed, n_times=task.n_times)
             if not state.done:
                 raise RuntimeError(f"run {task.run_id} ended without a valid output file: {state.message}")
@@ -1007,6 +1023,14 @@ def sweep_status(directory: str | os.PathLike) -> SweepStatus:
 
 
 # =========================================================================== execution
+def _available_cores() -> int:
+    """Cores this process may run on (its CPU affinity, e.g. a batch allocation), at least 1."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
 def local_cluster(workers: int | None = None, **kwargs: Any):
     """A ``distributed.LocalCluster`` for sweeps: one single-threaded worker process per core.
 
@@ -1015,7 +1039,7 @@ def local_cluster(workers: int | None = None, **kwargs: Any):
     """
     from distributed import LocalCluster
 
-    n = workers if workers is not None else (os.cpu_count() or 1)
+    n = workers if workers is not None else _available_cores()
     if n < 1:
         raise ParameterError(f"workers = {n} is out of range: at least one worker is needed")
     options = dict(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
@@ -1174,6 +1198,8 @@ def run_sweep(
         spec = load_sweep(spec)
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise ParameterError(f"workers = {workers!r} is out of range: at least one worker is needed")
+    if workers is not None and (scheduler is not None or client is not None):
+        raise ParameterError("give either workers (a local cluster) or a scheduler/client, not both")
     if not isinstance(retries, int) or retries < 0:
         raise ParameterError(f"retries = {retries!r} is out of range: retries must be >= 0")
     directory = Path(directory).resolve()
@@ -1195,7 +1221,12 @@ def run_sweep(
                     from distributed import Client
 
                     if scheduler is not None:
-                        client = stack.enter_context(Client(scheduler))
+                        try:
+                            client = stack.enter_context(Client(scheduler, timeout="20s"))
+                        except (OSError, TimeoutError, ValueError) as exc:
+                            raise ParameterError(
+                                f"scheduler = {scheduler!r}: cannot connect ({exc})"
+                            ) from None
                     else:
                         cluster = stack.enter_context(local_cluster(workers))
                         client = stack.enter_context(Client(cluster))

@@ -1,75 +1,71 @@
 r"""Steady periodic patterns: Newton solves, continuation, free energy and Bloch stability.
 
-A *pattern* is a steady state of the semi-discrete model of
-:mod:`gelphase.discretisation` on one period ``lambda`` of a periodic lattice of droplets:
-``M y' = f(y) = 0`` with the mean network fraction fixed at ``phi_mean``. On one period the
-discrete fluxes ``F_{i+1/2}`` are then all equal, and for every state this module builds
-(reflection-symmetric about ``x = 0``) they vanish: ``phi mu_x + sigma_x = 0`` for flux form A,
-``mu_x + sigma_x = 0`` for form B, to round-off.
+A *pattern* is a steady state of the semi-discrete model of :mod:`gelphase.discretisation` on
+one period ``lambda`` of a periodic lattice of droplets: ``M y' = f(y) = 0`` with the mean
+network fraction fixed at ``phi_mean``. The states built here are reflection-symmetric, so the
+discrete flux vanishes everywhere: ``phi mu_x + sigma_x = 0`` (flux form A) or
+``mu_x + sigma_x = 0`` (form B), to round-off. Everything is computed on the discretisation
+gelphase simulates, so a long simulation on one period reaches the same state.
 
 Steady states (:func:`steady_state`)
 ------------------------------------
-The ``N`` network equations ``phi_t,i = (F_{i+1/2} - F_{i-1/2})/dx`` sum to zero identically
-(conservation), and the discrete system is invariant under reflection ``i -> -i`` but only
-nearly invariant under translations (the grid pins the phase). The bordered system solved by
-Newton's method is
+The ``N`` network equations sum to zero identically (conservation), and the grid preserves
+translations only nearly (it pins the phase). Newton's method is applied to the bordered system
 
 .. math::
 
     f_\phi(y) + a\,\mathbf 1 + b\,t = 0, \qquad f_{\rm aux}(y) = 0, \qquad
     \tfrac1N\textstyle\sum_i \phi_i = \bar\phi, \qquad \tfrac1N\sum_i t_i\phi_i = 0,
 
-with ``t_i = sin(2 pi i / N)`` (odd under reflection) and two multipliers ``a``, ``b``. Summing
-the network equations gives ``a = 0``; ``b`` is forced to zero by the reflection symmetry of the
-solution, and the phase condition removes the near-neutral translation mode, so the bordered
-Jacobian is regular. The Jacobian is the analytic one of
-:meth:`~gelphase.discretisation.Discretisation.jacobian_sparse` plus the border; each step is a
-sparse LU solve. The state is accepted when ``max |f(y)| <= tol`` (default ``1e-11``).
+with ``t_i = sin(2 pi (i - c) / N)``, odd about the pattern centre ``c`` (in units of dx, 0 or
+1/2), and multipliers ``a``, ``b`` that vanish at the solution (``a`` by conservation, ``b`` by
+the reflection symmetry). The Jacobian is the analytic one of
+:meth:`~gelphase.discretisation.Discretisation.jacobian_sparse` plus the border (sparse LU);
+steps are damped by an affine-invariant natural monotonicity test. The period has ``N`` points
+and ``dx = lambda / N``; along a branch in ``lambda`` ``N`` is fixed and ``dx`` scales.
 
-The period is discretised with a fixed number of points ``N`` and ``dx = lambda / N``, so a
-branch in ``lambda`` rescales ``dx`` at fixed ``N`` (smoothly, without re-meshing).
+Start profiles (:func:`initial_guess`): a tanh droplet between coexisting fractions of the local
+free energy, or a cosine at the period. If damped Newton fails from them, pseudo-transient
+continuation (implicit-Euler steps with growing time step) takes over.
 
-Start profiles (:func:`initial_guess`) are a tanh profile (one network-poor droplet centred at
-``x = 0``) between the coexisting fractions of the local free energy, or a cosine of the period
-whose amplitude follows from the weakly non-linear estimate
-``A^2 ~ 4 s(k)/(...)``. If damped Newton fails from them, pseudo-transient continuation
-(implicit-Euler steps with growing time step, which follows the dynamics inside the
-reflection-symmetric subspace) is used.
+A continuum pattern has two grid images, centred on a grid point (``centre = 0``) or a half point
+(``centre = 0.5``); the grid pins one (negative translation eigenvalue) and repels the other.
+Their energies differ by an amount exponentially small in interface width / dx.
 
-Continuation (:func:`continue_branch`)
---------------------------------------
-Pseudo-arclength continuation in the period or in any numeric field of
-:class:`~gelphase.parameters.Parameters` (or ``"G=K"`` for both moduli together), with
-adaptive step length. Arclength is measured as
-``ds^2 = mean(dphi^2) + (dp / p_scale)^2``. A fold is a sign change of the parameter component
-of the tangent; each fold is located by a secant iteration on that component and reported
-(:class:`Fold`). The branch stops at the requested parameter bounds, when the amplitude falls
-below ``amplitude_min`` (the branch has joined the homogeneous state), or when the step length
-falls below its minimum.
+Continuation (:func:`continue_branch`, :func:`period_branch`)
+---------------------------------------------------------------
+Pseudo-arclength continuation in the period, in ``"G=K"`` or in any numeric field of
+:class:`~gelphase.parameters.Parameters`, with ``ds^2 = mean(dphi^2) + du^2`` (``u`` the
+logarithm or the relative value of the parameter) and adaptive steps. A fold is a sign change of
+``du/ds``, located by a secant iteration and reported (:class:`Fold`); the branch continues past
+it. A turning point at the homogeneous state (the pitchfork by which patterns bifurcate from the
+uniform state) ends the branch as the bifurcation. Other ends: parameter bounds, the pattern of
+half the period (period-doubling branch point), a closed loop, collapse of the step size.
+:func:`period_branch` re-meshes segments to keep ``dx`` near its target over wide ranges.
 
 Free energy and the equilibrium period (:func:`equilibrium_period`)
 -------------------------------------------------------------------
-The free energy per unit length ``E(lambda) = F[phi] / lambda`` of the discrete state
+``E(lambda) = F / lambda`` with ``F`` the discrete free energy
 (:meth:`~gelphase.discretisation.Discretisation.free_energy`). For the energy-consistent models
-- flux form A with local elasticity, with ``G = 0``, or with the variational stress - the
-dynamics decreases ``F`` and steady states are its constrained critical points, so the period
-of an infinite lattice in equilibrium is the minimiser ``lambda_eq`` of ``E``. For ``ell = 0``
-``E`` falls monotonically with ``lambda`` (the local model coarsens without end); for
-``ell > 0`` in the patterned region it has a finite minimum.
+(:func:`is_energy_consistent`: flux form A with ``ell = 0``, ``G = 0`` or the variational
+stress) steady states are the constrained critical points of ``F`` and the equilibrium period of
+an infinite lattice is ``lambda_eq = argmin E``. For ``ell = 0`` ``E`` falls monotonically (the
+local model coarsens without end); for ``ell > 0`` and stiff enough networks it has a finite
+minimum. :func:`equilibrium_period_scan` tabulates it against a parameter with a power-law fit
+(:func:`fit_power_law`).
 
 Bloch stability (:func:`bloch_growth_rates`, :func:`pattern_stability`, :func:`stable_band`)
 ---------------------------------------------------------------------------------------------
-Linearising ``M y' = f(y)`` about the steady pattern and writing perturbations as
-``exp(i q x)`` times functions of period ``lambda`` (Bloch/Floquet), the Jacobian on one period
-becomes the *twisted* matrix ``J(q)`` whose entries that wrap around the period are multiplied
-by ``exp(+- i q lambda)``. Perturbations spanning ``m`` periods are ``q = 2 pi j/(m lambda)``,
-``j = 0..m-1``; ``q`` and ``-q`` give complex-conjugate spectra, so ``q in [0, pi/lambda]``
-suffices. The algebraic unknowns are eliminated (Schur complement
-``A(q) = J_pp - J_pa J_aa^{-1} J_ap``) and the eigenvalues of ``A(q)`` are the growth rates. At
-``q = 0`` the mass mode (changes the mean; removed by restricting to zero-sum perturbations)
-and the translation mode (neutral up to the grid's pinning; removed by its overlap with
-``phi_x``) are excluded. A period is stable if every remaining growth rate is below ``tol``.
-The set of stable periods is the band a simulation can be trapped in.
+Perturbations ``exp(i q x) p(x)``, ``p`` of period ``lambda``, see the Jacobian on one period with
+the entries that wrap around multiplied by ``exp(+- i q lambda)``. ``q = 2 pi j/(m lambda)``,
+``j = 0..m-1``, are the perturbations spanning ``m`` periods; ``q`` and ``-q`` give conjugate
+spectra, so ``q in [0, pi/lambda]`` suffices. Growth rates: eigenvalues of the Schur complement
+``A(q) = J_pp - J_pa J_aa^{-1} J_ap`` (dense), or those nearest a shift above the rightmost one of
+``J(q) v = s M v`` by shift-invert Arnoldi (sparse). At ``q = 0`` the mass mode and the
+translation mode are removed. The repelled grid image is replaced by the pinned one, since
+otherwise the small-``q`` phase modes inherit its spurious positive pinning rate. A period is
+stable if every growth rate is below ``tol``; :func:`stable_band` finds the stable periods,
+the set a simulation can be trapped in.
 """
 
 from __future__ import annotations
@@ -77,13 +73,12 @@ from __future__ import annotations
 import dataclasses
 import math
 import warnings
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, Literal
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 import xarray as xr
@@ -107,12 +102,16 @@ __all__ = [
     "CONTINUATION_PARAMETERS",
     "is_energy_consistent",
     "coexisting_fractions",
+    "make_discretisation",
+    "homogeneous_energy_density",
     "initial_guess",
     "steady_state",
     "continue_branch",
     "period_branch",
+    "scan_periods",
     "energy_per_length",
     "equilibrium_period",
+    "bloch_wavenumbers",
     "bloch_growth_rates",
     "pattern_stability",
     "stable_band",
@@ -183,7 +182,7 @@ def coexisting_fractions(params: Parameters, *, elastic: bool = True) -> tuple[f
         return (f(phi + h) - f(phi - h)) / (2.0 * h)
 
     # tangent construction by convex hull on a fine grid, then polish
-    grid = np.linspace(1e-4, 1.0 - 1e-4, 20001)
+    grid = np.linspace(1e-4, 1.0 - 1e-4, 4001)
     values = f(grid)
     hull = [0]
     for i in range(1, grid.size):
@@ -199,7 +198,7 @@ def coexisting_fractions(params: Parameters, *, elastic: bool = True) -> tuple[f
         hull.append(i)
     gaps = np.diff(grid[hull])
     j = int(np.argmax(gaps))
-    if gaps[j] < 50 * (grid[1] - grid[0]):
+    if gaps[j] < 10 * (grid[1] - grid[0]):
         return None
     a, b = float(grid[hull[j]]), float(grid[hull[j + 1]])
     # polish: equal slopes and the tangent condition
@@ -235,6 +234,11 @@ class PatternState:
         Newton iterations used by the last solve.
     multipliers : (float, float)
         The border multipliers ``(a, b)`` of the bordered system (zero at a true steady state).
+    centre : float
+        Reflection centre of the pattern in units of dx: 0 (droplet centred on the grid point
+        ``x = 0``) or 0.5 (centred on the half point ``x = dx/2``). The two are the discrete
+        images of one continuum pattern; the grid pins one of them (stable translation mode)
+        and repels the other.
     """
 
     params: Parameters
@@ -242,6 +246,7 @@ class PatternState:
     y: NDArray[np.float64]
     newton_iterations: int = 0
     multipliers: tuple[float, float] = (0.0, 0.0)
+    centre: float = 0.0
 
     # --------------------------------------------------------------- geometry
     @property
@@ -342,9 +347,10 @@ class PatternState:
 
     @property
     def symmetry_error(self) -> float:
-        """``max |phi_i - phi_{-i}|`` (zero for the reflection-symmetric states built here)."""
+        """``max |phi(c + s) - phi(c - s)|`` about the centre c (zero for the states built here)."""
         phi = self.phi
-        return float(np.max(np.abs(phi - np.roll(phi[::-1], 1))))
+        shift = 1 if self.centre == 0.0 else 2
+        return float(np.max(np.abs(phi - np.roll(phi[::-1], shift))))
 
     # --------------------------------------------------------------- transforms
     def tile(self, m: int) -> NDArray[np.float64]:
@@ -357,7 +363,7 @@ class PatternState:
 
     def with_params(self, params: Parameters) -> "PatternState":
         """The same state vector with other parameters (not re-solved)."""
-        return PatternState(params, self.period, self.y.copy())
+        return PatternState(params, self.period, self.y.copy(), centre=self.centre)
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary of the state."""
@@ -417,13 +423,19 @@ def homogeneous_energy_density(params: Parameters) -> float:
     return float(_local_energy_density(np.array(params.phi_mean), params))
 
 
-def _resample_periodic(phi: NDArray, n: int) -> NDArray:
-    """Trigonometric interpolation of a periodic sample onto ``n`` equispaced points."""
+def _resample_periodic(phi: NDArray, n: int, shift: float = 0.0) -> NDArray:
+    """Trigonometric interpolation of a periodic sample onto ``n`` equispaced points.
+
+    ``shift`` (a fraction of the period) moves the profile: the result samples
+    ``phi(x - shift * lambda)``.
+    """
     phi = np.asarray(phi, dtype=float)
     m = phi.size
-    if m == n:
+    if m == n and shift == 0.0:
         return phi.copy()
     c = np.fft.rfft(phi) / m
+    if shift != 0.0:
+        c = c * np.exp(-2j * np.pi * np.arange(c.size) * shift)
     out = np.zeros(n // 2 + 1, dtype=complex)
     k = min(c.size, out.size)
     out[:k] = c[:k]
@@ -435,7 +447,7 @@ def _resample_periodic(phi: NDArray, n: int) -> NDArray:
     # linear fallback keeps the range (Gibbs oscillations could leave (0, 1))
     if res.min() <= 0.0 or res.max() >= 1.0:
         xs = np.arange(m + 1) / m
-        res = np.interp(np.arange(n) / n, xs, np.append(phi, phi[0]))
+        res = np.interp((np.arange(n) / n - shift) % 1.0, xs, np.append(phi, phi[0]))
     return res
 
 
@@ -448,6 +460,7 @@ def initial_guess(
     *,
     amplitude: float | None = None,
     width: float | None = None,
+    centre: float = 0.0,
 ) -> NDArray[np.float64]:
     """A reflection-symmetric start profile on one period, with mean exactly ``phi_mean``.
 
@@ -464,11 +477,14 @@ def initial_guess(
         the coexisting fractions of the local free energy (:func:`coexisting_fractions`; the
         Flory-Huggins binodal when the elastic one does not exist), its size fixed by the mean.
         ``"cosine"``: ``phi_mean - A cos(2 pi x / lambda)`` with ``A`` from ``amplitude`` or
-        a weakly non-linear estimate from the growth rate at ``k = 2 pi / lambda``.
+        a rough Landau estimate ``A^2 = 8 h(k^2) / f''''(phi_mean)`` from the reduced growth
+        rate ``h`` at ``k = 2 pi / lambda`` (:mod:`gelphase.stability`).
     amplitude : float, optional
         Amplitude of the cosine (or, for tanh, half the jump, overriding the coexisting values).
     width : float, optional
         Interface width of the tanh profile (default from the curvature of the free energy).
+    centre : float
+        Droplet centre in units of dx (0: on the grid point ``x = 0``; 0.5: on ``x = dx/2``).
 
     Returns
     -------
@@ -477,25 +493,26 @@ def initial_guess(
     """
     n = int(n_points)
     x = np.arange(n) * (period / n)
-    s = np.minimum(x, period - x)  # distance from the droplet centre, symmetric
+    xc = (x - centre * period / n) % period
+    s = np.minimum(xc, period - xc)  # distance from the droplet centre, symmetric
     pb = params.phi_mean
     if kind == "cosine":
         if amplitude is None:
             k = 2.0 * np.pi / period
             coef = st.dispersion_coefficients(params)
             h = float(coef.reduced(k * k))
-            # Landau estimate: A^2 ~ h / (quartic coefficient ~ f''''/8) of Flory-Huggins
+            # Landau estimate: A^2 ~ h / (quartic coefficient f''''/8 of Flory-Huggins)
             f4 = 2.0 / pb**3 + 2.0 / (1.0 - pb) ** 3
             amplitude = math.sqrt(max(h, 1e-3) * 8.0 / f4)
         amplitude = min(float(amplitude), 0.95 * min(pb, 1.0 - pb))
-        return pb - amplitude * np.cos(2.0 * np.pi * x / period)
+        return pb - amplitude * np.cos(2.0 * np.pi * xc / period)
     if kind != "tanh":
         raise ValueError(f"kind = {kind!r}: choose 'tanh' or 'cosine'")
     phases = coexisting_fractions(params, elastic=params.ell == 0.0)
     if phases is None or not (phases[0] < pb < phases[1]):
         phases = coexisting_fractions(params, elastic=False)
     if phases is None or not (phases[0] < pb < phases[1]):
-        return initial_guess(params, period, n, "cosine", amplitude=amplitude)
+        return initial_guess(params, period, n, "cosine", amplitude=amplitude, centre=centre)
     lo, hi = phases
     if amplitude is not None:
         mid = 0.5 * (lo + hi)
@@ -528,12 +545,14 @@ class _System:
     params: Parameters
     period: float
     n_points: int
+    centre: float = 0.0
 
     def __post_init__(self) -> None:
         self.disc = make_discretisation(self.params, self.period, self.n_points)
         self.b = self.disc.n_fields
         n = self.n_points
-        self.t = np.sin(2.0 * np.pi * np.arange(n) / n)
+        # odd under the reflection about the pattern centre: the phase condition
+        self.t = np.sin(2.0 * np.pi * (np.arange(n) - self.centre) / n)
         self.size = n * self.b + 2
 
     def residual(self, z: NDArray) -> NDArray:
@@ -608,15 +627,17 @@ def _newton(
 
     r, J = evaluate(z, True)
     polish = 0
-    best: tuple[float, NDArray] | None = None
-    for it in range(1, maxiter + 1):
+    best: tuple[float, NDArray, int] | None = None  # (measure, state, iterations)
+    for it in range(maxiter + 1):
         ok, measure = converged(z, r, J)
         if ok:
             if best is None or measure < best[0]:
-                best = (measure, z)
+                best = (measure, z, it)
             if polish >= 2 or measure < 1e-3:
-                return best[1], it - 1, True
+                break
             polish += 1
+        if it == maxiter:
+            break
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("error", spla.MatrixRankWarning)
@@ -653,14 +674,10 @@ def _newton(
             break
         z = zn
         r, J = evaluate(z, True)
-        if ok and best is not None:
-            # while polishing keep the best state only
-            ok2, measure2 = converged(z, r, J)
-            if ok2 and measure2 < best[0]:
-                best = (measure2, z)
     if best is not None:
-        return best[1], maxiter, True
-    ok, _ = converged(z, r, J)
+        # while polishing, the best state seen is kept
+        return best[1], best[2], True
+    ok, measure = converged(z, r, J)
     return z, maxiter, ok
 
 
@@ -710,6 +727,7 @@ def steady_state(
     tol: float = _DEFAULT_TOL,
     maxiter: int = 60,
     droplets: int | None = 1,
+    centre: float | None = None,
 ) -> PatternState:
     """The steady periodic pattern of period ``period`` (one droplet per period).
 
@@ -730,12 +748,16 @@ def steady_state(
     guess : {"auto", "tanh", "cosine"}
         Start profile built here when ``initial`` is None; ``"auto"`` tries tanh then cosine.
     tol : float
-        Accept when ``max |f(y)| <= tol``.
+        Accept when ``max_i |phi_t,i| <= tol`` and every row's residual is below ``tol``
+        relative to the size of its terms (round-off); at most two further steps polish.
     maxiter : int
         Newton iterations per attempt.
     droplets : int or None
         Accept only states with this many droplets per period (``2 * droplets`` crossings of
         ``phi_mean``); None accepts any non-homogeneous state (amplitude > 1e-6).
+    centre : {0, 0.5}, optional
+        Reflection centre in units of dx (default: that of a state ``initial``, else 0). A state
+        ``initial`` with the other centre is shifted by half a grid spacing.
 
     Returns
     -------
@@ -755,17 +777,24 @@ def steady_state(
             if not dx > 0:
                 raise ParameterError(f"dx = {dx!r} is out of range: dx must be > 0")
             n_points = max(int(round(period / dx)), 16)
-    system = _System(params, float(period), int(n_points))
+    old_centre = initial.centre if isinstance(initial, PatternState) else 0.0
+    if centre is None:
+        centre = old_centre
+    if centre not in (0.0, 0.5):
+        raise ParameterError(f"centre = {centre!r}: use 0 (grid point) or 0.5 (half point)")
+    system = _System(params, float(period), int(n_points), float(centre))
     starts: list[NDArray] = []
     if initial is not None:
         phi0 = initial.phi if isinstance(initial, PatternState) else np.asarray(initial, float)
-        phi0 = _resample_periodic(phi0, system.n_points)
+        n_old = phi0.size
+        shift = (centre / system.n_points) - (old_centre / n_old)
+        phi0 = _resample_periodic(phi0, system.n_points, shift)
         phi0 = phi0 + (params.phi_mean - phi0.mean())
         starts.append(phi0)
     else:
         kinds = ("tanh", "cosine") if guess == "auto" else (guess,)
         for kind in kinds:
-            starts.append(initial_guess(params, period, system.n_points, kind))
+            starts.append(initial_guess(params, period, system.n_points, kind, centre=centre))
     last_error = "no start profile"
     for phi0 in starts:
         if phi0.min() <= 0.0 or phi0.max() >= 1.0:
@@ -781,7 +810,7 @@ def steady_state(
             last_error = "Newton's method did not converge"
             continue
         y, a, beta = system.unpack(z)
-        state = PatternState(params, float(period), y.copy(), iters, (a, beta))
+        state = PatternState(params, float(period), y.copy(), iters, (a, beta), float(centre))
         if state.amplitude < 1e-6:
             last_error = "converged to the homogeneous state"
             continue
@@ -996,6 +1025,7 @@ class _Continuation:
         self.base_params = start.params
         self.base_period = start.period
         self.n_points = start.n_points
+        self.centre = start.centre
         self.log = log
         p0 = _parameter_value(start.params, start.period, parameter)
         if log and not p0 > 0:
@@ -1025,7 +1055,7 @@ class _Continuation:
         if sys_ is None:
             params, period = _with_parameter(self.base_params, self.base_period, self.parameter,
                                              self.to_p(u))
-            sys_ = _System(params, period, self.n_points)
+            sys_ = _System(params, period, self.n_points, self.centre)
             if len(self._cache) > 8:
                 self._cache.clear()
             self._cache[key] = sys_
@@ -1072,7 +1102,7 @@ class _Continuation:
         u = float(Z[-1])
         sys_ = self.system(u)
         y, a, beta = sys_.unpack(Z[:-1])
-        return PatternState(sys_.params, sys_.period, y.copy(), iterations, (a, beta))
+        return PatternState(sys_.params, sys_.period, y.copy(), iterations, (a, beta), self.centre)
 
     def pack(self, state: PatternState) -> NDArray:
         u = self.to_u(_parameter_value(state.params, state.period, self.parameter))
@@ -1095,6 +1125,7 @@ def continue_branch(
     locate_folds: bool = True,
     tol: float = _DEFAULT_TOL,
     callback: Callable[[PatternState], bool | None] | None = None,
+    origin: PatternState | None = None,
 ) -> Branch:
     """Pseudo-arclength continuation of a steady pattern.
 
@@ -1133,6 +1164,9 @@ def continue_branch(
         Newton tolerance (see :func:`steady_state`).
     callback : callable, optional
         Called with each new state; returning True stops the continuation.
+    origin : PatternState, optional
+        Stop when the branch returns to this state or to its image shifted by half a period
+        (a closed loop; default ``start``).
 
     Returns
     -------
@@ -1154,6 +1188,10 @@ def continue_branch(
     u_hi = math.inf if hi is None else cont.to_u(hi)
 
     Z = cont.pack(start)
+    u_start = float(Z[-1])
+    if (direction > 0 and u_start >= u_hi - 1e-12) or (direction < 0 and u_start <= u_lo + 1e-12):
+        return Branch(parameter, [start], [], "the start lies on the bound", np.zeros(1),
+                      np.array([float(direction)]))
     e_u = np.zeros_like(Z)
     e_u[-1] = float(direction)
     tau = cont.tangent(Z, e_u)
@@ -1164,6 +1202,20 @@ def continue_branch(
     ds = float(step)
     reason = f"maximum number of steps ({max_steps}) reached"
     s_total = 0.0
+    origin = start if origin is None else origin
+    a1_prev = _first_mode(start)
+    u_origin = cont.to_u(_parameter_value(origin.params, origin.period, parameter))
+    origin_images = [
+        _resample_periodic(origin.phi, cont.n_points,
+                           shift + start.centre / cont.n_points - origin.centre / origin.n_points)
+        for shift in (0.0, 0.5)
+    ]
+    far = False
+
+    def _distance(state: PatternState, u: float) -> float:
+        """Weighted distance (as ds) to the origin or its half-period image."""
+        return min(math.sqrt(float(np.mean((state.phi - img) ** 2)) + (u - u_origin) ** 2)
+                   for img in origin_images)
 
     for _ in range(max_steps):
         final = False
@@ -1209,10 +1261,19 @@ def continue_branch(
                 states.append(fold_state)
                 arc.append(s_f)
                 dirs.append(0.0)
+                a_before, a_after = _first_mode(states[-2]), _first_mode(new_state)
+                through = np.sign(a_before) != np.sign(a_after) and _passes_homogeneous(
+                    states[-2], new_state)
+                if fold_state.amplitude < amplitude_min or through:
+                    # the turning point of a pitchfork: the branch meets the uniform state
+                    reason = (f"reached the bifurcation from the homogeneous state at "
+                              f"{parameter} = {cont.to_p(float(Zf[-1])):.6g}")
+                    break
                 folds.append(Fold(parameter, cont.to_p(float(Zf[-1])), fold_state, len(states) - 1))
         elif np.sign(tau_new[-1]) != np.sign(tau[-1]):
             folds.append(Fold(parameter, cont.to_p(float(Zn[-1])), new_state, len(states)))
         s_total += step_len
+        Z_old = Z
         Z, tau = Zn, tau_new
         states.append(new_state)
         arc.append(s_total)
@@ -1232,11 +1293,57 @@ def continue_branch(
             reason = (f"joined the homogeneous state near {parameter} = "
                       f"{cont.to_p(float(Z[-1])):.6g} (amplitude {new_state.amplitude:.2g})")
             break
+        if _odd_fraction(new_state) < 1e-6:
+            reason = (f"reached the pattern of half the period (a branch point of period "
+                      f"doubling) at {parameter} = {cont.to_p(float(Z[-1])):.6g}")
+            break
+        a1 = _first_mode(new_state)
+        prev_state = states[-2] if not (folds and folds[-1].index == len(states) - 2) else states[-3]
+        if np.sign(a1) != np.sign(a1_prev) and _passes_homogeneous(prev_state, new_state):
+            w = a1_prev / (a1_prev - a1)
+            u_cross = (1.0 - w) * float(Z_old[-1]) + w * float(Z[-1])
+            reason = (f"crossed the homogeneous state (bifurcation from the uniform state) near "
+                      f"{parameter} = {cont.to_p(u_cross):.6g}")
+            break
+        a1_prev = a1
+        d_origin = _distance(new_state, float(Z[-1]))
+        if d_origin > 4.0 * step_len:
+            far = True
+        elif far and d_origin < step_len:
+            reason = (f"closed loop: returned to the start pattern at {parameter} = "
+                      f"{cont.to_p(float(Z[-1])):.6g}")
+            break
         if iters <= 3:
             ds = min(ds * 1.5, step_max)
         elif iters >= 7:
             ds = max(ds * 0.6, step_min)
     return Branch(parameter, states, folds, reason, np.array(arc), np.array(dirs))
+
+
+def _first_mode(state: PatternState) -> float:
+    """Signed amplitude of the first Fourier mode about the pattern centre."""
+    n = state.n_points
+    c = np.cos(2.0 * np.pi * (np.arange(n) - state.centre) / n)
+    return float(2.0 * np.dot(state.phi - state.phi.mean(), c) / n)
+
+
+def _odd_fraction(state: PatternState) -> float:
+    """Share of the odd Fourier modes in phi - mean (0 for a pattern of half the period)."""
+    c = np.abs(np.fft.rfft(state.phi - state.phi.mean()))
+    total = float(np.sqrt(np.sum(c[1:] ** 2)))
+    if total == 0.0:
+        return 1.0
+    return float(np.sqrt(np.sum(c[1::2] ** 2))) / total
+
+
+def _passes_homogeneous(a: PatternState, b: PatternState) -> bool:
+    """True if the straight segment between two states passes (nearly) through uniformity."""
+    da = np.sqrt(np.mean((a.phi - a.phi.mean()) ** 2))
+    db = np.sqrt(np.mean((b.phi - b.phi.mean()) ** 2))
+    if a.n_points != b.n_points:
+        return False
+    dab = np.sqrt(np.mean((a.phi - b.phi) ** 2))
+    return bool(da + db <= 1.2 * dab)
 
 
 def _locate_fold(
@@ -1410,10 +1517,14 @@ class PatternStability:
     growth : numpy.ndarray
         Largest growth rate (real part) at each ``q``.
     pinning : float
-        Rate of the translation mode at ``q = 0`` (the grid's pinning; zero in the continuum).
-        Growth rates below ``tol + 2 |pinning|`` are counted as neutral.
+        Rate of the translation mode at ``q = 0``: the grid's pinning of the pattern (zero in
+        the continuum, exponentially small in ``width / dx``; ~1e-6 at dx = 0.5, ~1e-12 at
+        dx = 0.25 for the paper's parameters). Negative for the state analysed when
+        ``repin`` was used.
     tol : float
-        Absolute tolerance on the growth rates.
+        Growth rates up to ``tol`` count as neutral.
+    centre : float
+        Reflection centre (in units of dx) of the state analysed.
     """
 
     period: float
@@ -1421,11 +1532,12 @@ class PatternStability:
     growth: NDArray[np.float64]
     pinning: float
     tol: float
+    centre: float = 0.0
 
     @property
     def threshold(self) -> float:
-        """Growth rates at or below this count as not growing."""
-        return self.tol + 2.0 * abs(self.pinning)
+        """Growth rates at or below this count as not growing (``tol``)."""
+        return self.tol
 
     @property
     def max_growth(self) -> float:
@@ -1457,6 +1569,7 @@ class PatternStability:
             "periods_spanned": None if math.isinf(m) else m,
             "pinning_rate": self.pinning,
             "threshold": self.threshold,
+            "centre": self.centre,
             "q": self.q.tolist(),
             "growth": self.growth.tolist(),
         }
@@ -1480,8 +1593,9 @@ def pattern_stability(
     *,
     m: int | None = None,
     n_q: int = 8,
-    tol: float = 1e-10,
+    tol: float = 1e-9,
     method: Literal["auto", "dense", "sparse"] = "auto",
+    repin: bool = True,
 ) -> PatternStability:
     """Stability of a pattern against perturbations spanning any number of periods.
 
@@ -1495,9 +1609,16 @@ def pattern_stability(
         Otherwise ``n_q + 1`` equispaced ``q`` in ``[0, pi/lambda]`` (``n_q = 8`` contains
         ``m`` = 1, 2, 4, 8 and 16).
     tol : float
-        Growth rates up to ``tol + 2 |pinning rate|`` count as neutral.
+        Growth rates up to ``tol`` count as neutral. The default 1e-9 is an e-folding time of
+        1e9, ten times the paper's longest runs: far apart droplets exchange mass at
+        exponentially small rates whose sign neither a simulation nor the discretisation
+        resolves (the grid's pinning alone is ~1e-9..1e-6 at dx = 0.5).
     method : {"auto", "dense", "sparse"}
         Eigenvalue method (:func:`bloch_growth_rates`).
+    repin : bool
+        If the grid repels the state (positive translation rate at ``q = 0``), analyse instead
+        its image centred half a grid spacing away, which the grid pins. Otherwise the phase
+        modes at small ``q`` inherit the spurious positive pinning rate.
 
     Returns
     -------
@@ -1505,13 +1626,23 @@ def pattern_stability(
     """
     qs = bloch_wavenumbers(state.period, m=m, n_q=n_q)
     growth = np.empty(qs.size)
-    pinning = 0.0
+    spec0 = bloch_growth_rates(state, 0.0, n_modes=4, method=method)
+    pinning = float(spec0.excluded["translation"].real)
+    if repin and pinning > 0.0:
+        try:
+            other = steady_state(state.params, state.period, n_points=state.n_points,
+                                 initial=state, centre=0.5 - state.centre, droplets=None)
+            spec_o = bloch_growth_rates(other, 0.0, n_modes=4, method=method)
+            pin_o = float(spec_o.excluded["translation"].real)
+            if pin_o < pinning:
+                state, spec0, pinning = other, spec_o, pin_o
+        except PatternError:
+            pass
     for k, q in enumerate(qs):
-        spec = bloch_growth_rates(state, float(q), n_modes=4, method=method)
+        spec = spec0 if q == 0.0 else bloch_growth_rates(state, float(q), n_modes=4,
+                                                         method=method)
         growth[k] = spec.max_growth
-        if "translation" in spec.excluded:
-            pinning = float(spec.excluded["translation"].real)
-    return PatternStability(state.period, qs, growth, pinning, float(tol))
+    return PatternStability(state.period, qs, growth, pinning, float(tol), state.centre)
 
 
 # ------------------------------------------------------------------------- period scans
@@ -1785,3 +1916,458 @@ def _eq_result(samples: dict[float, PatternState], state: PatternState | None, f
         return EquilibriumPeriod(math.nan, math.nan, None, False, periods, energies, message)
     return EquilibriumPeriod(state.period if found else math.inf, state.energy_density, state,
                              found, periods, energies, message)
+
+
+# ------------------------------------------------------------------------- stable band
+@dataclass(frozen=True)
+class StableBand:
+    """Periods at which the one-droplet pattern is linearly stable (Bloch analysis).
+
+    Attributes
+    ----------
+    params : Parameters
+        Model parameters.
+    periods : numpy.ndarray
+        Periods examined (sorted; refinement points included).
+    max_growth : numpy.ndarray
+        Largest Bloch growth rate at each period (NaN where no one-droplet pattern exists).
+    stable : numpy.ndarray
+        Boolean stability at each period.
+    intervals : list of (float, float)
+        Maximal stable intervals, edges refined by bisection.
+    lower, upper : float
+        Edges of the primary interval (the one containing ``reference`` if given, else the
+        widest); NaN if no period is stable.
+    lower_open, upper_open : bool
+        The primary interval reaches the end of the examined range (the true edge lies beyond).
+    branch_end : float
+        Largest examined period with a one-droplet pattern (the branch folds or ends just
+        beyond it if it is below the largest period examined).
+    states : list of PatternState or None
+        The pattern at each entry of ``periods`` (None where none was found).
+    """
+
+    params: Parameters
+    periods: NDArray[np.float64]
+    max_growth: NDArray[np.float64]
+    stable: NDArray[np.bool_]
+    intervals: list[tuple[float, float]]
+    lower: float
+    upper: float
+    lower_open: bool
+    upper_open: bool
+    branch_end: float
+    states: list[PatternState | None] = field(default_factory=list, repr=False)
+
+    def contains(self, period: float) -> bool:
+        """True if ``period`` lies in one of the stable intervals."""
+        return any(a <= period <= b for a, b in self.intervals)
+
+    def summary(self) -> dict[str, Any]:
+        def num(v):
+            return None if not math.isfinite(v) else float(v)
+
+        return {
+            "lower": num(self.lower),
+            "upper": num(self.upper),
+            "lower_open": self.lower_open,
+            "upper_open": self.upper_open,
+            "intervals": [[float(a), float(b)] for a, b in self.intervals],
+            "branch_end": num(self.branch_end),
+        }
+
+    def to_dataset(self) -> xr.Dataset:
+        attrs = {k: v for k, v in self.params.to_dict().items()}
+        attrs.update({"lower": self.lower, "upper": self.upper,
+                      "lower_open": int(self.lower_open), "upper_open": int(self.upper_open),
+                      "branch_end": self.branch_end})
+        return xr.Dataset(
+            {"max_growth": ("period", self.max_growth, {"long_name": "largest Bloch growth rate"}),
+             "stable": ("period", self.stable.astype(np.int8))},
+            coords={"period": self.periods}, attrs=attrs)
+
+
+def stable_band(
+    params: Parameters,
+    periods: ArrayLike | tuple[float, float] = (5.0, 200.0),
+    *,
+    n: int = 30,
+    dx: float = 0.5,
+    n_q: int = 4,
+    tol: float = 1e-9,
+    refine: int = 8,
+    reference: float | None = None,
+    start: PatternState | float | None = None,
+    method: Literal["auto", "dense", "sparse"] = "auto",
+) -> StableBand:
+    """The band of stable periods of one-droplet patterns.
+
+    Parameters
+    ----------
+    params : Parameters
+        Model parameters.
+    periods : (float, float) or array
+        A range (sampled with ``n`` geometrically spaced periods) or explicit periods.
+    n : int
+        Samples of a range.
+    dx : float
+        Target grid spacing of each pattern.
+    n_q : int
+        Bloch wavenumbers per period (:func:`pattern_stability`).
+    tol : float
+        Growth-rate tolerance (:func:`pattern_stability`).
+    refine : int
+        Bisection steps per edge.
+    reference : float, optional
+        Choose the stable interval containing this period as the primary one.
+    start : PatternState or float, optional
+        Start of the period march (:func:`scan_periods`).
+    method : {"auto", "dense", "sparse"}
+        Eigenvalue method.
+
+    Returns
+    -------
+    StableBand
+    """
+    arr = np.asarray(periods, dtype=float).ravel()
+    if arr.size == 2 and not isinstance(periods, np.ndarray):
+        if not (0 < arr[0] < arr[1]):
+            raise ParameterError(f"periods = {periods!r}: give (lower, upper) with 0 < lower < upper")
+        arr = np.geomspace(arr[0], arr[1], int(n))
+    arr = np.sort(arr)
+    states = scan_periods(params, arr, dx=dx, start=start)
+    records: dict[float, tuple[PatternState | None, float, bool]] = {}
+
+    def assess(state: PatternState | None) -> tuple[float, bool]:
+        if state is None:
+            return math.nan, False
+        s = pattern_stability(state, n_q=n_q, tol=tol, method=method)
+        return s.max_growth, s.stable
+
+    for lam, state in zip(arr, states):
+        g, ok = assess(state)
+        records[float(lam)] = (state, g, ok)
+
+    def bisect(a: float, b: float) -> float:
+        """Edge between samples a (state known) and b with different verdicts."""
+        sa, _, oa = records[a]
+        for _ in range(int(refine)):
+            mid = math.sqrt(a * b)
+            ref = sa if sa is not None else records[b][0]
+            state = _march_to(params, ref, mid, dx, _DEFAULT_TOL, 2) if ref is not None else None
+            g, ok = assess(state)
+            records[mid] = (state, g, ok)
+            if ok == oa:
+                a, sa = mid, (state if state is not None else sa)
+            else:
+                b = mid
+        return math.sqrt(a * b)
+
+    keys = sorted(records)
+    verdict = [records[k][2] for k in keys]
+    edges: list[tuple[int, float]] = []
+    for i in range(len(keys) - 1):
+        if verdict[i] != verdict[i + 1]:
+            a, b = (keys[i], keys[i + 1]) if verdict[i] else (keys[i + 1], keys[i])
+            # bisect from the stable side
+            edge = bisect(a, b) if records[a][0] is not None else 0.5 * (a + b)
+            edges.append((i, edge))
+    intervals: list[tuple[float, float]] = []
+    opens: list[tuple[bool, bool]] = []
+    lo_edge, lo_open = keys[0], True
+    for i, edge in edges:
+        if verdict[i]:  # stable -> unstable at edge
+            intervals.append((lo_edge, edge))
+            opens.append((lo_open, False))
+        else:  # unstable -> stable
+            lo_edge, lo_open = edge, False
+    if verdict and verdict[-1]:
+        intervals.append((lo_edge, keys[-1]))
+        opens.append((lo_open, True))
+    keys = sorted(records)
+    grow = np.array([records[k][1] for k in keys])
+    stab = np.array([records[k][2] for k in keys])
+    existing = [k for k in keys if records[k][0] is not None]
+    branch_end = max(existing) if existing else math.nan
+    if intervals:
+        if reference is not None:
+            pick = min(range(len(intervals)),
+                       key=lambda j: 0.0 if intervals[j][0] <= reference <= intervals[j][1]
+                       else min(abs(math.log(reference / intervals[j][0])),
+                                abs(math.log(reference / intervals[j][1]))))
+        else:
+            pick = max(range(len(intervals)), key=lambda j: intervals[j][1] / intervals[j][0])
+        lower, upper = intervals[pick]
+        lower_open, upper_open = opens[pick]
+    else:
+        lower = upper = math.nan
+        lower_open = upper_open = False
+    return StableBand(params, np.array(keys), grow, stab, intervals, lower, upper, lower_open,
+                      upper_open, branch_end, [records[k][0] for k in keys])
+
+
+# ------------------------------------------------------------------------- power laws, scans
+@dataclass(frozen=True)
+class PowerLaw:
+    """A fitted power law ``y = prefactor * x^exponent`` (least squares in log-log).
+
+    Attributes
+    ----------
+    exponent, prefactor : float
+    exponent_error : float
+        Standard error of the exponent (NaN for two points).
+    n : int
+        Number of points fitted.
+    x_range : (float, float)
+        Range of the fitted x values.
+    """
+
+    exponent: float
+    prefactor: float
+    exponent_error: float
+    n: int
+    x_range: tuple[float, float]
+
+    def __call__(self, x: ArrayLike) -> NDArray:
+        return self.prefactor * np.asarray(x, dtype=float) ** self.exponent
+
+    def summary(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def fit_power_law(x: ArrayLike, y: ArrayLike, *, x_range: tuple[float, float] | None = None
+                  ) -> PowerLaw:
+    """Least-squares fit of ``log y = log c + a log x`` over finite positive points.
+
+    Parameters
+    ----------
+    x, y : array
+        Data; non-finite or non-positive points are dropped.
+    x_range : (float, float), optional
+        Fit only points with x in this closed range.
+
+    Returns
+    -------
+    PowerLaw
+    """
+    x = np.asarray(x, dtype=float).ravel()
+    y = np.asarray(y, dtype=float).ravel()
+    ok = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
+    if x_range is not None:
+        ok &= (x >= x_range[0]) & (x <= x_range[1])
+    if np.count_nonzero(ok) < 2:
+        raise ValueError("a power-law fit needs at least two finite positive points")
+    lx, ly = np.log(x[ok]), np.log(y[ok])
+    A = np.vstack([lx, np.ones_like(lx)]).T
+    coef, *_ = np.linalg.lstsq(A, ly, rcond=None)
+    n = lx.size
+    if n > 2:
+        resid = ly - A @ coef
+        s2 = float(resid @ resid) / (n - 2)
+        cov = s2 * np.linalg.inv(A.T @ A)
+        err = math.sqrt(max(cov[0, 0], 0.0))
+    else:
+        err = math.nan
+    return PowerLaw(float(coef[0]), float(math.exp(coef[1])), err, n,
+                    (float(x[ok].min()), float(x[ok].max())))
+
+
+def equilibrium_period_scan(
+    params: Parameters,
+    parameter: str,
+    values: ArrayLike,
+    *,
+    dx: float = 0.5,
+    bounds: tuple[float, float] = (4.0, 1000.0),
+    fit_range: tuple[float, float] | None = None,
+    progress: Callable[[float, EquilibriumPeriod], None] | None = None,
+) -> xr.Dataset:
+    """``lambda_eq`` against one parameter, with a power-law fit.
+
+    Parameters
+    ----------
+    params : Parameters
+        Base parameters (energy-consistent, see :func:`equilibrium_period`).
+    parameter : str
+        ``"G=K"``, ``"G"``, ``"K"``, ``"chi"``, ``"ell"``, ``"phi_mean"`` or ``"phi0"``.
+    values : array
+        Parameter values; each search starts from the previous minimiser (values are visited
+        in the given order, so order them from the well-patterned end).
+    dx : float
+        Target grid spacing.
+    bounds : (float, float)
+        Period bounds of each search.
+    fit_range : (float, float), optional
+        Parameter range of the power-law fit (default: all values with a finite minimum).
+    progress : callable, optional
+        Called as ``progress(value, result)`` after each value.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``period_eq``, ``energy_eq``, ``found`` and ``fastest_wavelength`` (``2 pi / k*``)
+        against ``value``; attributes ``exponent``, ``prefactor``, ``exponent_error`` of the fit
+        ``lambda_eq ~ value^exponent`` (NaN if fewer than two minima).
+    """
+    vals = np.asarray(values, dtype=float).ravel()
+    period_eq = np.full(vals.size, np.nan)
+    energy_eq = np.full(vals.size, np.nan)
+    found = np.zeros(vals.size, bool)
+    fastest = np.full(vals.size, np.nan)
+    prev: PatternState | None = None
+    for i, v in enumerate(vals):
+        p, _ = _with_parameter(params, 1.0, parameter, float(v))
+        k_star, s_max = st.most_unstable_wavenumber(p)
+        if float(s_max) > 0:
+            fastest[i] = 2.0 * math.pi / float(k_star)
+        try:
+            res = equilibrium_period(p, dx=dx, start=prev, bounds=bounds)
+        except PatternError:
+            res = None
+        if res is not None and res.found:
+            period_eq[i], energy_eq[i], found[i] = res.period, res.energy_density, True
+            prev = res.state
+        elif res is not None and res.state is not None:
+            energy_eq[i] = res.energy_density
+        if progress is not None and res is not None:
+            progress(float(v), res)
+    attrs: dict[str, Any] = {"parameter": parameter, "dx": dx}
+    attrs.update({k: v for k, v in params.to_dict().items()
+                  if k != parameter and not (parameter == "G=K" and k in ("G", "K"))})
+    try:
+        fit = fit_power_law(vals, period_eq, x_range=fit_range)
+        attrs.update(exponent=fit.exponent, prefactor=fit.prefactor,
+                     exponent_error=fit.exponent_error, fit_n=fit.n,
+                     fit_range=np.array(fit.x_range))
+    except ValueError:
+        attrs.update(exponent=math.nan, prefactor=math.nan, exponent_error=math.nan, fit_n=0)
+    return xr.Dataset(
+        {
+            "period_eq": ("value", period_eq, {"long_name": "equilibrium period lambda_eq"}),
+            "energy_eq": ("value", energy_eq, {"long_name": "free energy per length at lambda_eq"}),
+            "found": ("value", found.astype(np.int8), {"long_name": "finite minimum found"}),
+            "fastest_wavelength": ("value", fastest, {"long_name": "2 pi / k*"}),
+        },
+        coords={"value": vals},
+        attrs=attrs,
+    )
+
+
+def period_branch(
+    params: Parameters,
+    periods: tuple[float, float],
+    *,
+    dx: float = 0.5,
+    start: PatternState | float | None = None,
+    remesh: float = 1.25,
+    step: float = 0.05,
+    max_segments: int = 40,
+    max_steps: int = 400,
+    tol: float = _DEFAULT_TOL,
+) -> Branch:
+    """The branch of patterns through a range of periods, re-meshed to keep ``dx ~ dx``.
+
+    Pseudo-arclength continuation in the period (:func:`continue_branch`) in segments at
+    fixed N; a segment ends when ``dx`` has changed by the factor ``remesh``, and the next
+    starts from the last state resampled to ``N = round(period / dx)``. The continuation
+    starts at ``start`` (default 1.5 times ``2 pi / k*``, clipped to the range) and runs
+    first towards larger, then towards smaller periods; the two arms are joined in order of
+    arclength. Folds are reported as by :func:`continue_branch`.
+
+    Parameters
+    ----------
+    params : Parameters
+        Model parameters.
+    periods : (float, float)
+        Range of periods.
+    dx : float
+        Target grid spacing.
+    start : PatternState or float, optional
+        Start state or period.
+    remesh : float
+        Largest factor by which dx may drift within a segment.
+    step : float
+        Initial arclength step.
+    max_segments, max_steps : int
+        Limits on segments per arm and steps per segment.
+
+    Returns
+    -------
+    Branch
+    """
+    lo, hi = float(periods[0]), float(periods[1])
+    if not 0 < lo < hi:
+        raise ParameterError(f"periods = {periods!r}: give (lower, upper) with 0 < lower < upper")
+    if isinstance(start, PatternState):
+        seed = start
+    else:
+        p0 = float(np.clip(start if start is not None else _default_start_period(params), lo, hi))
+        states = scan_periods(params, [p0], dx=dx, tol=tol)
+        seed = states[0]
+        if seed is None:
+            for p_try in np.geomspace(lo, hi, 9):
+                try:
+                    seed = _solve_near(params, float(p_try), dx, None, tol)
+                    break
+                except PatternError:
+                    continue
+        if seed is None:
+            raise PatternError(f"no one-droplet pattern found in periods {periods} for {params}")
+
+    arms: list[Branch] = []
+    for direction in (+1, -1):
+        current = seed
+        direction_now = direction
+        pieces: list[Branch] = []
+        for _ in range(max_segments):
+            lam = current.period
+            b_lo, b_hi = max(lo, lam / remesh), min(hi, lam * remesh)
+            seg = continue_branch(current, "period", bounds=(b_lo, b_hi), direction=direction_now,
+                                  step=step, max_steps=max_steps, tol=tol, droplets=None,
+                                  origin=seed)
+            pieces.append(seg)
+            last = seg.states[-1]
+            if not seg.end_reason.startswith("reached the bound"):
+                break
+            if abs(last.period - lo) < 1e-9 * lo or abs(last.period - hi) < 1e-9 * hi:
+                break
+            direction_now = int(seg.direction[-1]) or direction_now
+            try:
+                current = _solve_near(last.params, last.period, dx, last, tol, droplets=None)
+            except PatternError:
+                pieces.append(Branch("period", [last], [], "re-meshing failed: no steady state "
+                                     f"at period {last.period:.6g} on the new grid"))
+                break
+        arms.append(_join(pieces))
+    up, down = arms
+    states = list(reversed(down.states[1:])) + up.states
+    n_down = len(down.states) - 1
+    arc_down = down.arclength[1:][::-1]
+    arclength = np.concatenate([-arc_down, up.arclength])
+    direction = np.concatenate([down.direction[1:][::-1] * -1.0, up.direction])
+    folds = [Fold(f.parameter, f.value, f.state, n_down - (f.index - 1)) for f in down.folds
+             if f.index > 0]
+    folds = sorted(folds, key=lambda f: f.index) + [
+        Fold(f.parameter, f.value, f.state, n_down + f.index) for f in up.folds]
+    reason = f"larger periods: {up.end_reason}; smaller periods: {down.end_reason}"
+    return Branch("period", states, folds, reason, arclength, direction)
+
+
+def _join(pieces: list[Branch]) -> Branch:
+    """Concatenate continuation segments (each starting where the previous ended)."""
+    states: list[PatternState] = []
+    folds: list[Fold] = []
+    arc: list[float] = []
+    dirs: list[float] = []
+    offset = 0.0
+    for k, seg in enumerate(pieces):
+        skip = 1 if k > 0 else 0
+        base = len(states) - skip
+        states.extend(seg.states[skip:])
+        arc.extend((seg.arclength[skip:] + offset).tolist())
+        dirs.extend(seg.direction[skip:].tolist())
+        folds.extend(Fold(f.parameter, f.value, f.state, base + f.index) for f in seg.folds
+                     if f.index >= skip)
+        offset = arc[-1]
+    reason = pieces[-1].end_reason if pieces else ""
+    return Branch("period", states, folds, reason, np.array(arc), np.array(dirs))

@@ -32,7 +32,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from ..discretisation import BLOCK_HALF_BANDWIDTH, Discretisation, blocks_to_sparse
+from ..discretisation import Discretisation
+from ..linalg import to_sparse
 from .base import IntegrationError, Integrator, StateCheck
 
 __all__ = ["BDFIntegrator"]
@@ -130,7 +131,7 @@ class _SparseLU:
     def __init__(self, blocks: NDArray):
         import scipy.sparse.linalg as spla
 
-        self._lu = spla.splu(blocks_to_sparse(blocks).tocsc())
+        self._lu = spla.splu(to_sparse(blocks).tocsc())
 
     def solve(self, rhs: NDArray) -> NDArray:
         return self._lu.solve(rhs)
@@ -176,12 +177,18 @@ def _phi_in_range(y, b):
     return True
 
 
-def _factorise(blocks: NDArray, method: str):
-    if method == "splu":
-        return _SparseLU(blocks)
-    from ..linalg import CyclicBlockBandedLU
-
-    return CyclicBlockBandedLU(blocks)
+@numba.njit(cache=True)
+def _newton_matrix(jac, c, mass, out):
+    """``out = M - c J`` in block storage (M diagonal, one value per field)."""
+    n, w, b, _ = jac.shape
+    p = (w - 1) // 2
+    for i in range(n):
+        for d in range(w):
+            for r in range(b):
+                for q in range(b):
+                    out[i, d, r, q] = -c * jac[i, d, r, q]
+        for r in range(b):
+            out[i, p, r, r] += mass[r]
 
 
 class BDFIntegrator(Integrator):
@@ -247,7 +254,6 @@ class BDFIntegrator(Integrator):
         self._mass = disc.mass_diagonal
         self._diff = disc.differential
         self._b = disc.n_fields
-        self._diag_index = np.arange(self._b)
 
         f0 = self._rhs(self.y)
         ydot0 = np.where(self._diff, f0, 0.0)
@@ -265,6 +271,8 @@ class BDFIntegrator(Integrator):
         self.jac_current = True
         self.jac_age = 0
         self.lu = None
+        self._lu_store = None
+        self._matrix = None
         self.c_lu = np.nan
         self._rate = 1.0
 
@@ -277,13 +285,29 @@ class BDFIntegrator(Integrator):
         self.stats.jacobians += 1
         return self.disc.jacobian(y)
 
-    def _factor(self, c: float) -> None:
-        a = -c * self.jac
-        a[:, BLOCK_HALF_BANDWIDTH, self._diag_index, self._diag_index] += self._mass[: self._b]
-        self.lu = _factorise(a, self.linear_solver)
+    def _factor(self, c: float) -> bool:
+        """Factorise ``M - c J``; False when the matrix is singular to working precision."""
+        if self._matrix is None:
+            self._matrix = np.empty_like(self.jac)
+        _newton_matrix(self.jac, c, self._mass[: self._b], self._matrix)
+        self.stats.factorizations += 1
+        self.lu = None
+        try:
+            if self.linear_solver == "splu":
+                self._lu_store = _SparseLU(self._matrix)
+            elif self._lu_store is None:
+                from ..linalg import CyclicBlockBandedLU
+
+                self._lu_store = CyclicBlockBandedLU(self._matrix)
+            else:
+                self._lu_store.refactor(self._matrix)
+        except (np.linalg.LinAlgError, RuntimeError):
+            self._lu_store = None
+            return False
+        self.lu = self._lu_store
         self.c_lu = c
         self._rate = 1.0
-        self.stats.factorizations += 1
+        return True
 
     def _norm(self, x: NDArray) -> float:
         return float(np.sqrt(np.mean(x[self._diff] ** 2)))
@@ -362,8 +386,9 @@ class BDFIntegrator(Integrator):
                 if (
                     self.lu is None
                     or abs(c / self.c_lu - 1.0) > self.refactor_threshold
-                ):
-                    self._factor(c)
+                ) and not self._factor(c):
+                    converged = False  # singular Newton matrix: retry with a smaller step
+                    break
                 converged, y_new, d = self._newton(y_pred, c, psi, scale)
                 if converged or self.jac_current:
                     break
