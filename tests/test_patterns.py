@@ -101,6 +101,19 @@ def test_local_model_energy_falls_monotonically_with_period():
     assert np.all(np.diff(eq.energies) < 0)
 
 
+def test_local_model_patterns_all_coarsen():
+    """ell = 0: every period is unstable to neighbour exchange (two periods), at a rate that
+    falls exponentially with the period (Ostwald ripening between droplets)."""
+    states = pt.scan_periods(LOCAL, [12.0, 20.0, 30.0], dx=0.5)
+    rates = []
+    for s in states:
+        r = pt.pattern_stability(s, tol=0.0)
+        assert not r.stable and r.most_unstable_periods == pytest.approx(2.0)
+        rates.append(r.max_growth)
+    decay = np.diff(np.log(rates)) / np.diff([12.0, 20.0, 30.0])
+    assert np.all(decay < -0.4)
+
+
 @pytest.mark.parametrize("params, expected", [(STIFF, (14.0, 19.0)), (VERY_STIFF, (8.5, 11.5))],
                          ids=["G0.05", "G0.2"])
 def test_nonlocal_model_has_finite_energy_minimum(params, expected):
