@@ -15,7 +15,7 @@ $(STAMP): $(BIN)/python pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/gelphase demo -o results/demo
+	$(BIN)/gelphase reproduce --scale demo -o results/demo
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

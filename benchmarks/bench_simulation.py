@@ -74,25 +74,29 @@ def compare(name: str, solvers: list[str], rtol: float, atol: float) -> None:
     print(f"{'solver':>6} {'wall s':>9} {'steps':>7} {'failed':>7} {'jac':>6} {'LU':>6} "
           f"{'rhs':>7} {'newton':>7} {'error':>9}  droplets at t = 1e2, 1e3, ...")
     walls = {}
-    for solver in solvers:
+    for entry in solvers:
+        # "name" or "name@rtol" (e.g. bdf@3e-7 to match the accuracy of another solver)
+        solver, _, tol = entry.partition("@")
+        rt = float(tol) if tol else rtol
         try:
-            wall, st, phi_acc, counts = run(disc, y0, times, solver, rtol, atol)
+            wall, st, phi_acc, counts = run(disc, y0, times, solver, rt, atol * rt / rtol)
         except ImportError as exc:
-            print(f"{solver:>6} unavailable: {exc}")
+            print(f"{entry:>6} unavailable: {exc}")
             continue
-        walls[solver] = wall
+        walls[entry] = wall
         err = np.max(np.abs(phi_acc - phi_ref))
         cs = ", ".join(str(counts[t]) for t in sorted(counts) if t >= 100)
-        print(f"{solver:>6} {wall:9.2f} {st.steps:7d} {st.failed_steps:7d} {st.jacobians:6d} "
+        print(f"{entry:>6} {wall:9.2f} {st.steps:7d} {st.failed_steps:7d} {st.jacobians:6d} "
               f"{st.factorizations:6d} {st.rhs_calls:7d} {st.newton_iterations:7d} {err:9.2e}  {cs}")
-        if solver == "bdf":
+        if entry == "bdf":
             floor = kernel_floor(disc, y0, st)
             print(f"{'':>6} floor of the bdf run (its counts x kernel costs measured now): "
                   f"{floor['total']:.2f} s = LU {floor['lu']:.2f} + Newton solves {floor['solve']:.2f} "
                   f"+ residuals {floor['rhs']:.2f} + Jacobians {floor['jac']:.2f}; "
                   f"the rest ({wall - floor['total']:.2f} s) is integrator overhead")
-    if "bdf" in walls and "ida" in walls:
-        print(f"ratio ida / bdf wall time: {walls['ida'] / walls['bdf']:.1f}x")
+    for entry, wall in walls.items():
+        if entry.startswith("bdf") and "ida" in walls:
+            print(f"ratio ida / {entry} wall time: {walls['ida'] / wall:.1f}x")
 
 
 def kernel_floor(disc, y0, st) -> dict[str, float]:
@@ -129,6 +133,8 @@ def scaling() -> None:
     print("\ncost per step against N (B1 parameters, steps to t = 30, rtol 1e-6)")
     print(f"{'N':>7} {'steps':>6} {'s/step':>9} {'us/step/point':>14} {'LU ms':>8} {'solve ms':>9} {'rhs ms':>8}")
     base = None
+    warm = setup("B1")  # compile the kernels before timing
+    get_integrator("bdf")(warm[0], 0.0, warm[1]).advance(1.0)
     for N in (1000, 2000, 5000, 10000, 20000, 40000):
         params = Parameters(**PROBLEMS["B1"][0])
         grid = PeriodicGrid(N * 0.5, 0.5)

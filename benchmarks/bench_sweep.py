@@ -13,7 +13,9 @@ i.e. the worker time per run not spent computing it (task dispatch, result trans
 progress updates, idle time at the end). The speed-up is T(1 worker) / T(2 workers). The three
 collated datasets are checked to be identical.
 
-With ``--file-size`` it also measures the bytes of one paper-scale run file (N = 4e4).
+Tasks that only sleep measure Dask's own per-task cost and the speed-up it allows, independent
+of how much CPU the machine has to spare (``--sleep-tasks``, ``--sleep``). With ``--file-size``
+it also measures the bytes of one paper-scale run file (N = 4e4).
 
     python benchmarks/bench_sweep.py                 # 24 runs of N = 400
     python benchmarks/bench_sweep.py --runs 48 --L 400
@@ -107,6 +109,31 @@ def bench(spec, root: Path, workers: int | None) -> dict:
     return result
 
 
+def _sleep(seconds: float) -> float:
+    time.sleep(seconds)
+    return seconds
+
+
+def sleep_tasks(workers: int, n: int, seconds: float) -> dict:
+    """Scheduling overhead and speed-up with tasks that only sleep (no CPU, no I/O).
+
+    Isolates Dask's per-task cost (submit, dispatch, result, as_completed) from the CPU the
+    runs need, so it is meaningful on a machine shared with other jobs.
+    """
+    from distributed import Client, as_completed
+
+    from gelphase.ensembles import local_cluster
+
+    with local_cluster(workers) as cluster, Client(cluster) as client:
+        client.run(_warm)
+        start = time.perf_counter()
+        futures = client.map(_sleep, [seconds] * n, pure=False)
+        for future in as_completed(futures):
+            future.result()
+        wall = time.perf_counter() - start
+    return {"workers": workers, "wall": wall, "overhead": (workers * wall - n * seconds) / n}
+
+
 def file_size(t_end: float) -> None:
     """Bytes of one paper-scale run file (N = 4e4): time series at every output, fields at the last."""
     import h5py
@@ -143,6 +170,9 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=24, help="number of runs (default 24)")
     parser.add_argument("--L", type=float, default=200.0, help="domain length (default 200: N = 400)")
     parser.add_argument("--t-end", type=float, default=1e4, help="final time (default 1e4)")
+    parser.add_argument("--sleep-tasks", type=int, default=40,
+                        help="number of sleeping tasks for the pure scheduling overhead (0: skip)")
+    parser.add_argument("--sleep", type=float, default=0.5, help="seconds each sleeping task takes")
     parser.add_argument("--file-size", action="store_true", help="also measure a paper-scale run file")
     parser.add_argument("--file-size-t-end", type=float, default=1e3)
     args = parser.parse_args()
@@ -168,6 +198,12 @@ def main() -> None:
         a.attrs.pop("created"), b.attrs.pop("created")
         xr.testing.assert_identical(a, b)
     print("collated datasets of all three modes are identical")
+    n, seconds = args.sleep_tasks, args.sleep
+    if n:
+        one, two = sleep_tasks(1, n, seconds), sleep_tasks(2, n, seconds)
+        print(f"{n} tasks sleeping {seconds:g} s: 1 worker {one['wall']:.2f} s "
+              f"(overhead {one['overhead'] * 1e3:.1f} ms/task), 2 workers {two['wall']:.2f} s "
+              f"(overhead {two['overhead'] * 1e3:.1f} ms/task); speed-up {one['wall'] / two['wall']:.2f}")
     if args.file_size:
         file_size(args.file_size_t_end)
 

@@ -135,6 +135,8 @@ def test_figure_functions_compute_their_data():
 
 
 def test_demo_writes_all_figures(tmp_path, capsys, monkeypatch):
+    """``gelphase demo`` (an alias of ``reproduce --scale demo``) writes every figure and the report."""
+    from gelphase import reproduce as rp
     from gelphase.cli import main
 
     def quick(*args, flux="A", stress="paper", **kwargs):
@@ -144,16 +146,19 @@ def test_demo_writes_all_figures(tmp_path, capsys, monkeypatch):
 
     for name in ("figure2_dispersion", "figure3_local_lsa", "figure5_nonlocal_lsa"):
         monkeypatch.setattr(figs, name, quick)
-    from gelphase.commands import demo
+    from test_reproduce import TINY
 
-    monkeypatch.setattr(demo, "DEMO_RUN", dict(L=40.0, dx=0.5, t_end=100.0, seed=1))
-    assert main(["demo", "-o", str(tmp_path / "out"), "--quiet"]) == 0
+    monkeypatch.setitem(rp.SCALES, "demo", TINY)
+    out_dir = tmp_path / "out"
+    assert main(["demo", "-o", str(out_dir), "--quiet", "--serial"]) == 0
     out = capsys.readouterr().out
-    names = sorted(p.name for p in (tmp_path / "out").iterdir())
-    expected = sorted(f"{stem}_{flux}.{ext}" for stem in
-                      ("fig2_dispersion", "fig3_local_lsa", "fig5_nonlocal_lsa")
-                      for flux in "AB" for ext in ("png", "pdf"))
-    expected += ["run_B1_L400.nc"] + [f"run_B1_L400_{name}.{ext}" for name in ("kymograph", "profile")
-                                      for ext in ("png", "pdf")]
-    assert names == sorted(expected)
-    assert str(tmp_path / "out") in out
+    names = {p.name for p in out_dir.iterdir()}
+    stems = [f"{stem}_{flux}" for stem in ("fig2_dispersion", "fig3_local_lsa", "fig5_nonlocal_lsa")
+             for flux in "AB"]
+    stems += [f"{stem}_A" for stem in ("fig4_local_coarsening", "fig6_nonlocal_stress",
+                                       "fig7_nonlocal_dynamics", "fig8_nonlocal_coarsening",
+                                       "fig9_pattern_selection")]
+    expected = {f"{stem}.{ext}" for stem in stems for ext in ("png", "pdf")}
+    expected |= {"report.md", "report.html"}
+    assert expected <= names
+    assert str(out_dir) in out and "report" in out
