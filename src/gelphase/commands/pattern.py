@@ -7,25 +7,15 @@ import json
 import math
 from typing import Any
 
-from ..parameters import FLUX_FORMS, STRESS_LAWS, Parameters
+from ..parameters import Parameters
+from ._options import add_parameter_arguments, parameters_from_args
 
 __all__ = ["add_parser", "run", "add_model_arguments", "model_parameters", "analyse"]
 
 
 def add_model_arguments(p: argparse.ArgumentParser) -> None:
     """The model options shared by ``pattern`` and ``pattern-scan``."""
-    p.add_argument("--phi-mean", dest="phi_mean", type=float, required=True,
-                   help="mean network fraction phi_mean, 0 < phi_mean < 1")
-    p.add_argument("--chi", type=float, required=True, help="Flory interaction parameter chi")
-    p.add_argument("--G", dest="G", type=float, default=0.0, help="shear modulus G (default 0)")
-    p.add_argument("--K", dest="K", type=float, default=0.0, help="bulk modulus K (default 0)")
-    p.add_argument("--ell", type=float, default=0.0, help="non-locality length ell (default 0)")
-    p.add_argument("--phi0", type=float, default=1.0,
-                   help="relaxed network fraction phi0 (default 1)")
-    p.add_argument("--flux", choices=FLUX_FORMS, default="A",
-                   help="flux form: A as written in the paper (default), B as linearised there")
-    p.add_argument("--stress", choices=STRESS_LAWS, default="paper",
-                   help="non-local stress law (default: paper)")
+    add_parameter_arguments(p)
     p.add_argument("--dx", type=float, default=0.5,
                    help="target grid spacing; N = round(period / dx) points (default 0.5)")
     p.add_argument("--n-q", dest="n_q", type=int, default=8,
@@ -37,8 +27,7 @@ def add_model_arguments(p: argparse.ArgumentParser) -> None:
 
 def model_parameters(args: argparse.Namespace) -> Parameters:
     """Parameters from the shared options."""
-    return Parameters(phi_mean=args.phi_mean, chi=args.chi, G=args.G, K=args.K, ell=args.ell,
-                      phi0=args.phi0, flux=args.flux, stress=args.stress)
+    return parameters_from_args(args)
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:

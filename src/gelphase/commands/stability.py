@@ -7,7 +7,8 @@ import json
 import math
 from typing import Any
 
-from ..parameters import FLUX_FORMS, STRESS_LAWS, Parameters
+from ..parameters import Parameters
+from ._options import add_parameter_arguments, parameters_from_args
 
 __all__ = ["add_parser", "run", "analyse"]
 
@@ -24,18 +25,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
             "The growth rate is that of the model as simulated (flux form A by default)."
         ),
     )
-    p.add_argument("--phi-mean", dest="phi_mean", type=float, required=True,
-                   help="mean network fraction phi_mean, 0 < phi_mean < 1")
-    p.add_argument("--chi", type=float, required=True, help="Flory interaction parameter chi")
-    p.add_argument("--G", dest="G", type=float, default=0.0, help="shear modulus G (default 0)")
-    p.add_argument("--K", dest="K", type=float, default=0.0, help="bulk modulus K (default 0)")
-    p.add_argument("--ell", type=float, default=0.0, help="non-locality length ell (default 0)")
-    p.add_argument("--phi0", type=float, default=1.0,
-                   help="relaxed network fraction phi0 (default 1)")
-    p.add_argument("--flux", choices=FLUX_FORMS, default="A",
-                   help="flux form: A as written in the paper (default), B as linearised there")
-    p.add_argument("--stress", choices=STRESS_LAWS, default="paper",
-                   help="non-local stress law (default: paper)")
+    add_parameter_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     p.add_argument("--plot", metavar="FILE", default=None,
                    help="write the dispersion curve s(k) to FILE (format from the extension)")
@@ -128,10 +118,7 @@ def _plot(params: Parameters, result: dict[str, Any], path: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``gelphase stability``; returns the exit code."""
-    params = Parameters(
-        phi_mean=args.phi_mean, chi=args.chi, G=args.G, K=args.K, ell=args.ell,
-        phi0=args.phi0, flux=args.flux, stress=args.stress,
-    )
+    params = parameters_from_args(args)
     result = analyse(params)
     if args.json:
         print(json.dumps(result, allow_nan=False))
