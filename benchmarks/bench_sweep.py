@@ -10,8 +10,10 @@ scheduling overhead per run,
     overhead = (workers * sweep wall time - sum of run_one times) / runs,
 
 i.e. the worker time per run not spent computing it (task dispatch, result transfer, manifest and
-progress updates, idle time at the end). The speed-up is T(1 worker) / T(2 workers). The three
-collated datasets are checked to be identical.
+progress updates, idle time at the end). The speed-up is T(1 worker) / T(2 workers); the CPU
+ceiling, the speed-up two plain busy processes get on the machine at that moment, shows how much
+of a shortfall is the machine's rather than the scheduler's. The three collated datasets are
+checked to be identical.
 
 Tasks that only sleep measure Dask's own per-task cost and the speed-up it allows, independent
 of how much CPU the machine has to spare (``--sleep-tasks``, ``--sleep``). With ``--file-size``
@@ -109,6 +111,33 @@ def bench(spec, root: Path, workers: int | None) -> dict:
     return result
 
 
+def _spin(seconds: float) -> float:
+    """Busy CPU work for about ``seconds``; returns the work done (loop iterations)."""
+    end = time.perf_counter() + seconds
+    count = 0
+    while time.perf_counter() < end:
+        for _ in range(10_000):
+            count += 1
+    return float(count)
+
+
+def cpu_ceiling(seconds: float = 3.0) -> float:
+    """Speed-up the machine itself allows two processes right now (no Dask, no I/O).
+
+    Work done by two concurrent busy processes in ``seconds``, relative to one process alone:
+    2.0 on two idle cores, less on a machine shared with other jobs (or on vCPUs that share a
+    physical core).
+    """
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(2) as pool:
+        pool.map(_spin, [0.2, 0.2])  # start-up
+        one = pool.apply(_spin, (seconds,))
+        two = sum(pool.map(_spin, [seconds, seconds], chunksize=1))
+    return two / one
+
+
 def _sleep(seconds: float) -> float:
     time.sleep(seconds)
     return seconds
@@ -179,6 +208,7 @@ def main() -> None:
 
     import xarray as xr
 
+    ceiling_before = cpu_ceiling()
     spec = sweep_spec(args.runs, args.L, args.t_end)
     print(f"sweep: {spec.n_runs} runs, N = {int(args.L / 0.5)}, t_end = {args.t_end:g}, "
           f"{spec.output_times().size} outputs per run; {os.cpu_count()} cores")
@@ -193,6 +223,9 @@ def main() -> None:
               f"{100 * r['overhead'] / r['run_time']:15.1f} %")
     print(f"speed-up 2 workers / 1 worker: {results[1]['wall'] / results[2]['wall']:.2f}")
     print(f"speed-up 2 workers / serial  : {results[0]['wall'] / results[2]['wall']:.2f}")
+    ceiling_after = cpu_ceiling()
+    print(f"CPU ceiling (2 busy processes / 1, no Dask): {ceiling_before:.2f} before, "
+          f"{ceiling_after:.2f} after the sweeps; load average {os.getloadavg()[0]:.2f}")
     for r in results[1:]:
         a, b = (x.drop_vars("wall_time") for x in (results[0]["collated"], r["collated"]))
         a.attrs.pop("created"), b.attrs.pop("created")

@@ -116,7 +116,8 @@ def test_worker_killed_mid_run_is_retried_elsewhere(spec_file, reference, tmp_pa
             for run, events in run_logs(directory):
                 parts = directory / "runs" / f"{run}.nc.parts"
                 if (events and events[-1]["event"] == "start" and events[-1]["pid"] in workers
-                        and len(list(parts.glob("row-*.npz"))) >= 4 and (parts / "checkpoint.npz").exists()):
+                        and len(list(parts.glob("row-*.npz"))) >= 4 and (parts / "checkpoint.npz").exists()
+                        and not (directory / "runs" / f"{run}.nc").exists()):
                     os.kill(events[-1]["pid"], signal.SIGKILL)
                     killed[run] = events[-1]["pid"]
                     return

@@ -57,11 +57,14 @@ _SCALAR_DOCS = {
 
 
 def _atomic_savez(path: Path, **arrays: Any) -> None:
+    """Write an ``.npz`` file atomically: complete or absent after a kill at any moment.
+
+    (The rename makes it atomic for a killed process; no fsync, so a power loss may still
+    lose the newest records, which a resumed run recomputes from its checkpoint.)
+    """
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as fh:
         np.savez(fh, **arrays)
-        fh.flush()
-        os.fsync(fh.fileno())
     os.replace(tmp, path)
 
 
@@ -147,7 +150,8 @@ def assemble(run: RunDirectory, x: NDArray, attrs: dict[str, Any], n_times: int 
     tmp = out.with_name(out.name + ".tmp")
     with h5netcdf.File(tmp, "w") as f:
         f.dimensions = {"time": n, "x": N}
-        vx = f.create_variable("x", ("x",), float)
+        vx = f.create_variable("x", ("x",), float, compression="gzip", compression_opts=4,
+                               shuffle=True)
         vx[:] = x
         vx.attrs["long_name"] = "lab-frame position"
         vt = f.create_variable("time", ("time",), float)

@@ -301,7 +301,8 @@ class BDFIntegrator(Integrator):
                 self._lu_store = CyclicBlockBandedLU(self._matrix)
             else:
                 self._lu_store.refactor(self._matrix)
-        except (np.linalg.LinAlgError, RuntimeError):
+        except (np.linalg.LinAlgError, RuntimeError, ValueError):
+            # singular, or non-finite entries (a state the step has driven out of range)
             self._lu_store = None
             return False
         self.lu = self._lu_store
