@@ -211,7 +211,7 @@ def test_step_size_underflow_is_an_integration_error():
     disc = Discretisation(params, PeriodicGrid(10, 0.5))
     phi = 0.4 + 0.05 * np.cos(2 * np.pi * disc.grid.x / 10)
     integ = BDFIntegrator(disc, 0.0, disc.consistent_state(phi), first_step=1.0, min_step=0.5)
-    with pytest.raises(IntegrationError, match=r"integration failed at t = 0 with step size h = .*: step size underflow"):
+    with pytest.raises(IntegrationError, match=r"integration failed at t = 0 with step size h = .*: step size underflow after repeated failures \(last: local error test failed"):
         integ.advance(10.0)
 
 

@@ -273,6 +273,7 @@ class BDFIntegrator(Integrator):
         self.lu = None
         self._lu_store = None
         self._matrix = None
+        self._failure = "none"
         self.c_lu = np.nan
         self._rate = 1.0
 
@@ -336,6 +337,7 @@ class BDFIntegrator(Integrator):
         y = y_pred.copy()
         r = np.empty_like(y_pred)
         if not _phi_in_range(y, self._b):
+            self._failure = "the predicted phi left (0, 1)"
             return False, y, d
         # the differential correction of a stale factorisation (c_lu != c) is damped
         factor = 2.0 / (1.0 + c / self.c_lu)
@@ -348,6 +350,7 @@ class BDFIntegrator(Integrator):
             self.stats.newton_iterations += 1
             dy_norm, ok = _apply_correction(y, d, dy, scale, self._b, factor)
             if not ok:  # non-finite correction or phi outside (0, 1)
+                self._failure = "a Newton iterate left 0 < phi < 1 or was not finite"
                 return False, y, d
             if k > 0:
                 rate = max(0.3 * rate, dy_norm / dy_norm_old)
@@ -362,6 +365,7 @@ class BDFIntegrator(Integrator):
                     break
             dy_norm_old = dy_norm
         self._rate = rate
+        self._failure = "Newton iterations did not converge"
         return False, y, d
 
     def _reject(self, factor: float) -> None:
@@ -374,7 +378,11 @@ class BDFIntegrator(Integrator):
         """Take one accepted step (retrying with smaller steps as needed)."""
         while True:
             if self.h < self.min_step * max(1.0, abs(self.t)):
-                raise IntegrationError(self.t, self.h, "step size underflow (repeated Newton or error-test failures)")
+                raise IntegrationError(
+                    self.t, self.h,
+                    f"step size underflow after repeated failures (last: {self._failure}); if phi "
+                    "approaches 0 or 1, a smaller atol may help",
+                )
             order = self.order
             t_new = self.t + self.h
             D = self.D
@@ -389,6 +397,7 @@ class BDFIntegrator(Integrator):
                     or abs(c / self.c_lu - 1.0) > self.refactor_threshold
                 ) and not self._factor(c):
                     converged = False  # singular Newton matrix: retry with a smaller step
+                    self._failure = "the Newton matrix was singular or not finite"
                     break
                 converged, y_new, d = self._newton(y_pred, c, psi, scale)
                 if converged or self.jac_current:
@@ -404,6 +413,7 @@ class BDFIntegrator(Integrator):
 
             message = None if self.check is None else self.check(y_new)
             if message is not None:
+                self._failure = message
                 self._reject(0.5)
                 continue
 
@@ -411,6 +421,7 @@ class BDFIntegrator(Integrator):
             if error_norm > 1.0:
                 factor = max(MIN_FACTOR, SAFETY * error_norm ** (-1.0 / (order + 1)))
                 self.stats.error_test_failures += 1
+                self._failure = f"local error test failed (error norm {error_norm:.3g})"
                 self._reject(factor)
                 continue
             break
