@@ -431,7 +431,7 @@ class Simulation:
         bar = tqdm(
             total=100, unit="%", desc="simulate", leave=False,
             disable=True if self.progress is False else (None if self.progress is None else False),
-            bar_format="{l_bar}{bar}| {postfix} [{elapsed}<{remaining}]",
+            bar_format="{desc} {percentage:3.0f}% (log time)|{bar}| [{elapsed}<{remaining}]",
         )
         last_checkpoint = _time.perf_counter()
         try:
@@ -440,8 +440,8 @@ class Simulation:
                 y = integ.y.copy() if t == 0.0 else integ.advance(t)
                 fields, scalars = self._diagnostics(y, integ)
                 run.write_row(k, t, fields if self.field_mask[k] else None, scalars)
-                bar.set_postfix_str(
-                    f"t={t:.3g} h={integ.step_size:.2g} droplets={int(scalars['droplet_count'])}",
+                bar.set_description_str(
+                    f"simulate t={t:.3g} h={integ.step_size:.2g} droplets={int(scalars['droplet_count'])}",
                     refresh=False,
                 )
                 bar.update(round(100 * math.log10(t + 1.0) / log_span, 1) - bar.n)
