@@ -92,3 +92,47 @@ def test_resume_of_a_finished_run_returns_it(tmp_path):
     xr.testing.assert_identical(Simulation.resume(out), ds)
     with pytest.raises(FileNotFoundError, match="no interrupted run to resume"):
         Simulation.resume(tmp_path / "missing.nc")
+
+
+class _Interrupt(Exception):
+    pass
+
+
+@pytest.mark.parametrize("solver", ["bdf", "ida"])
+def test_interrupted_run_resumes_identically_or_within_tolerance(tmp_path, monkeypatch, solver):
+    """bdf continues bit-identically; ida restarts from the checkpointed state (within rtol)."""
+    if solver == "ida":
+        pytest.importorskip("sksundae")
+    from gelphase import Parameters, Simulation, simulate
+    from gelphase.integrators import get_integrator
+
+    params = Parameters(phi_mean=0.4, chi=3.0, G=0.01, K=0.01, ell=2.0)
+    kwargs = dict(L=100.0, t_end=1e4, seed=2, solver=solver, rtol=1e-7, atol=1e-9,
+                  checkpoint_interval=0.0, progress=False)
+    ref = simulate(params, **kwargs)
+
+    cls = get_integrator(solver)
+    original = cls.advance
+    calls = {"n": 0}
+
+    def interrupted(self, t):
+        calls["n"] += 1
+        if calls["n"] == 25:
+            raise _Interrupt
+        return original(self, t)
+
+    monkeypatch.setattr(cls, "advance", interrupted)
+    out = tmp_path / "run.nc"
+    with pytest.raises(_Interrupt):
+        simulate(params, output=out, **kwargs)
+    monkeypatch.setattr(cls, "advance", original)
+    assert RunDirectory(out).read_checkpoint() is not None
+    resumed = Simulation.resume(out)
+    if solver == "bdf":
+        np.testing.assert_array_equal(resumed.phi.values, ref.phi.values)
+    else:
+        # before the interruption identical; afterwards within a modest multiple of rtol
+        np.testing.assert_array_equal(resumed.phi.values[:24], ref.phi.values[:24])
+        early = resumed.time.values <= 300
+        assert np.max(np.abs(resumed.phi.values[early] - ref.phi.values[early])) < 1e-4
+        assert resumed.droplet_count.values[-1] == pytest.approx(ref.droplet_count.values[-1], abs=1)
