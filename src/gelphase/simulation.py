@@ -425,7 +425,6 @@ class Simulation:
             start = int(checkpoint["next_index"])
             run.drop_rows_from(start)
             integ = self._restore(checkpoint)
-            y = None
 
         log_span = math.log10(self.t_end + 1.0)
         bar = tqdm(
@@ -454,6 +453,8 @@ class Simulation:
             path = assemble(run, self.grid.x, self._attrs("failed", integ.stats.as_dict(), str(exc)))
             ds = open_run(path)
             run.remove()
+            if tmpdir is not None:
+                tmpdir.cleanup()
             raise SimulationError(exc.t, exc.h, exc.reason, None if tmpdir else path, ds) from exc
         bar.close()
         path = assemble(run, self.grid.x, self._attrs("complete", integ.stats.as_dict()))
