@@ -1322,7 +1322,7 @@ def collate(
         except ImportError:
             raise ParameterError(
                 "zarr output needs the 'zarr' package, which is not installed: "
-                "install it or use netCDF (the default)"
+                "pip install gelphase[zarr], or use netCDF (the default)"
             ) from None
     directory = Path(directory).resolve()
     spec = load_sweep_directory(directory)
