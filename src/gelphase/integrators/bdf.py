@@ -44,6 +44,7 @@ MIN_FACTOR = 0.2
 MAX_FACTOR = 10.0
 SAFETY = 0.9
 EPS = np.finfo(float).eps
+_PREDICTOR_OUT_OF_RANGE = "the predicted phi left (0, 1)"
 
 # NDF coefficients (Shampine & Reichelt 1997, table 1); kappa = 0 gives the classical BDF
 _KAPPA_NDF = np.array([0.0, -0.1850, -1.0 / 9.0, -0.0823, -0.0415, 0.0])
@@ -337,7 +338,7 @@ class BDFIntegrator(Integrator):
         y = y_pred.copy()
         r = np.empty_like(y_pred)
         if not _phi_in_range(y, self._b):
-            self._failure = "the predicted phi left (0, 1)"
+            self._failure = _PREDICTOR_OUT_OF_RANGE
             return False, y, d
         # the differential correction of a stale factorisation (c_lu != c) is damped
         factor = 2.0 / (1.0 + c / self.c_lu)
@@ -400,8 +401,8 @@ class BDFIntegrator(Integrator):
                     self._failure = "the Newton matrix was singular or not finite"
                     break
                 converged, y_new, d = self._newton(y_pred, c, psi, scale)
-                if converged or self.jac_current:
-                    break
+                if converged or self.jac_current or self._failure == _PREDICTOR_OUT_OF_RANGE:
+                    break  # (a fresh Jacobian cannot help a predictor outside 0 < phi < 1)
                 self.jac = self._jacobian(y_pred)
                 self.jac_current = True
                 self.jac_age = 0
