@@ -43,7 +43,6 @@ NEWTON_MAXITER = 4
 MIN_FACTOR = 0.2
 MAX_FACTOR = 10.0
 SAFETY = 0.9
-EPS = np.finfo(float).eps
 _PREDICTOR_OUT_OF_RANGE = "the predicted phi left (0, 1)"
 
 # NDF coefficients (Shampine & Reichelt 1997, table 1); kappa = 0 gives the classical BDF
