@@ -99,47 +99,69 @@ def _potentials(y, b, n, dx, chi, G, K, phi0, flux_a, mode, mu, sig):
 
 @numba.njit(cache=True)
 def _rhs_kernel(y, out, b, n, dx, chi, G, K, ell, phi0, flux_a, mode):
+    inv_dx = 1.0 / dx
+    inv_dx2 = inv_dx * inv_dx
     mu = np.empty(n)
     sig = np.empty(n)
-    flux = np.empty(n)
-    _potentials(y, b, n, dx, chi, G, K, phi0, flux_a, mode, mu, sig)
-    inv_dx = 1.0 / dx
+    J = np.empty(n)
     for i in range(n):
-        ip = _wrap(i + 1, n)
-        ph = 0.5 * (y[i * b] + y[ip * b])
-        mob = ph * (1.0 - ph)
-        dmu = mu[ip] - mu[i]
-        ds = sig[ip] - sig[i]
+        ip = i + 1 if i + 1 < n else 0
+        im = i - 1 if i > 0 else n - 1
+        ph = y[i * b]
+        lph = np.log(ph)
+        mu[i] = np.log(1.0 - ph) - lph - chi * (1.0 - 2.0 * ph) + (y[ip * b] - 2.0 * ph + y[im * b]) * inv_dx2
+        Ji = phi0 / ph
+        J[i] = Ji
+        if mode == _LOCAL:
+            if flux_a:
+                W = 0.5 * G * (Ji * Ji - 1.0 - 2.0 * (np.log(phi0) - lph)) + 0.5 * K * (Ji - 1.0) ** 2
+                Wp = G * (Ji - 1.0 / Ji) + K * (Ji - 1.0)
+                sig[i] = (W - Ji * Wp) / phi0
+            else:
+                sig[i] = G * (Ji - 1.0 / Ji) + K * (Ji - 1.0)
+        elif mode == _SMOOTH_G0:
+            sig[i] = y[i * b + 1]
+        elif mode == _PAPER:
+            sig[i] = y[i * b + 1] - G / y[i * b + 2]
+        else:
+            sig[i] = y[i * b + 1] - G * y[i * b + 3]
+    # flux through the half point i+1/2; the one through i-1/2 is carried from the step before
+    prev = 0.0
+    for i in range(-1, n):
+        j = i if i >= 0 else n - 1
+        jp = j + 1 if j + 1 < n else 0
+        ph = 0.5 * (y[j * b] + y[jp * b])
+        dmu = mu[jp] - mu[j]
+        ds = sig[jp] - sig[j]
         if mode == _LOCAL and flux_a:
             q = ph * (dmu - ds)
         elif flux_a:
             q = ph * dmu + ds
         else:
             q = dmu + ds
-        flux[i] = -mob * q * inv_dx
-    for i in range(n):
-        out[i * b] = (flux[i] - flux[_wrap(i - 1, n)]) * inv_dx
+        f = -ph * (1.0 - ph) * q * inv_dx
+        if i >= 0:
+            out[i * b] = (f - prev) * inv_dx
+        prev = f
     if mode == _LOCAL:
         return
-    a = ell * ell / (dx * dx)
+    a = ell * ell * inv_dx2
     for i in range(n):
-        ip = _wrap(i + 1, n)
-        im = _wrap(i - 1, n)
-        J = phi0 / y[i * b]
-        Jp = phi0 / y[ip * b]
-        Jm = phi0 / y[im * b]
-        jhp = 0.5 * (J + Jp)
-        jhm = 0.5 * (Jm + J)
+        ip = i + 1 if i + 1 < n else 0
+        im = i - 1 if i > 0 else n - 1
+        Ji = J[i]
+        jhp = 0.5 * (Ji + J[ip])
+        jhm = 0.5 * (J[im] + Ji)
+        aJ = a * Ji
         for f in range(1, b):
             if f == 1:
-                src = G * J + K * (J - 1.0)
+                src = G * Ji + K * (Ji - 1.0)
             elif f == 2:
-                src = J
+                src = Ji
             else:
                 src = 1.0 / y[i * b + 2]
             u = y[i * b + f]
-            t = jhp * (y[ip * b + f] - u) - jhm * (u - y[im * b + f])
-            out[i * b + f] = src - u + a * J * t
+            out[i * b + f] = src - u + aJ * (jhp * (y[ip * b + f] - u) - jhm * (u - y[im * b + f]))
 
 
 @numba.njit(cache=True)
