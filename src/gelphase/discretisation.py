@@ -99,6 +99,7 @@ def _potentials(y, b, n, dx, chi, G, K, phi0, flux_a, mode, mu, sig):
 
 @numba.njit(cache=True)
 def _rhs_kernel(y, out, b, n, dx, chi, G, K, ell, phi0, flux_a, mode):
+    """f(y): phi_t = (F_{i+1/2} - F_{i-1/2}) / dx on phi rows, Helmholtz residuals on the others."""
     inv_dx = 1.0 / dx
     inv_dx2 = inv_dx * inv_dx
     mu = np.empty(n)
