@@ -75,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
     result = reproduce(
         args.output, args.scale, figures=parse_figures(args.figures), flux=flux,
         workers=args.workers, scheduler=args.scheduler, serial=args.serial,
-        progress=False if args.quiet else True, estimate_only=args.estimate,
+        progress=False if args.quiet else None, estimate_only=args.estimate,
     )
     if result["report"] is not None:
         md, htm = result["report"]
