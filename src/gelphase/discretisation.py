@@ -72,23 +72,24 @@ def _wrap(i: int, n: int) -> int:
 
 
 @numba.njit(cache=True)
-def _potentials(y, b, n, dx, chi, G, K, phi0, flux_a, mode, mu, sig):
-    """Chemical potential mu and the elastic driving field at every point."""
+def _potentials(y, b, n, dx, chi, G, K, phi0, flux_a, mode, mu, sig, J):
+    """Chemical potential mu, the elastic driving field sig and the swelling J at every point."""
     inv_dx2 = 1.0 / (dx * dx)
     for i in range(n):
-        ip = _wrap(i + 1, n)
-        im = _wrap(i - 1, n)
+        ip = i + 1 if i + 1 < n else 0
+        im = i - 1 if i > 0 else n - 1
         ph = y[i * b]
-        lap = (y[ip * b] - 2.0 * ph + y[im * b]) * inv_dx2
-        mu[i] = np.log(1.0 - ph) - np.log(ph) - chi * (1.0 - 2.0 * ph) + lap
+        lph = np.log(ph)
+        mu[i] = np.log(1.0 - ph) - lph - chi * (1.0 - 2.0 * ph) + (y[ip * b] - 2.0 * ph + y[im * b]) * inv_dx2
+        Ji = phi0 / ph
+        J[i] = Ji
         if mode == _LOCAL:
-            J = phi0 / ph
-            if flux_a:  # elastic pressure p = (W - J W') / phi0
-                W = 0.5 * G * (J * J - 1.0 - 2.0 * np.log(J)) + 0.5 * K * (J - 1.0) ** 2
-                Wp = G * (J - 1.0 / J) + K * (J - 1.0)
-                sig[i] = (W - J * Wp) / phi0
+            if flux_a:  # elastic pressure p = (W - J W') / phi0, log J = log phi0 - log phi
+                W = 0.5 * G * (Ji * Ji - 1.0 - 2.0 * (np.log(phi0) - lph)) + 0.5 * K * (Ji - 1.0) ** 2
+                Wp = G * (Ji - 1.0 / Ji) + K * (Ji - 1.0)
+                sig[i] = (W - Ji * Wp) / phi0
             else:
-                sig[i] = G * (J - 1.0 / J) + K * (J - 1.0)
+                sig[i] = G * (Ji - 1.0 / Ji) + K * (Ji - 1.0)
         elif mode == _SMOOTH_G0:
             sig[i] = y[i * b + 1]
         elif mode == _PAPER:
@@ -105,27 +106,7 @@ def _rhs_kernel(y, out, b, n, dx, chi, G, K, ell, phi0, flux_a, mode):
     mu = np.empty(n)
     sig = np.empty(n)
     J = np.empty(n)
-    for i in range(n):
-        ip = i + 1 if i + 1 < n else 0
-        im = i - 1 if i > 0 else n - 1
-        ph = y[i * b]
-        lph = np.log(ph)
-        mu[i] = np.log(1.0 - ph) - lph - chi * (1.0 - 2.0 * ph) + (y[ip * b] - 2.0 * ph + y[im * b]) * inv_dx2
-        Ji = phi0 / ph
-        J[i] = Ji
-        if mode == _LOCAL:
-            if flux_a:
-                W = 0.5 * G * (Ji * Ji - 1.0 - 2.0 * (np.log(phi0) - lph)) + 0.5 * K * (Ji - 1.0) ** 2
-                Wp = G * (Ji - 1.0 / Ji) + K * (Ji - 1.0)
-                sig[i] = (W - Ji * Wp) / phi0
-            else:
-                sig[i] = G * (Ji - 1.0 / Ji) + K * (Ji - 1.0)
-        elif mode == _SMOOTH_G0:
-            sig[i] = y[i * b + 1]
-        elif mode == _PAPER:
-            sig[i] = y[i * b + 1] - G / y[i * b + 2]
-        else:
-            sig[i] = y[i * b + 1] - G * y[i * b + 3]
+    _potentials(y, b, n, dx, chi, G, K, phi0, flux_a, mode, mu, sig, J)
     # flux through the half point i+1/2; the one through i-1/2 is carried from the step before
     prev = 0.0
     for i in range(-1, n):
@@ -171,7 +152,8 @@ def _jacobian_kernel(y, blocks, b, n, dx, chi, G, K, ell, phi0, flux_a, mode):
     blocks[:] = 0.0
     mu = np.empty(n)
     sig = np.empty(n)
-    _potentials(y, b, n, dx, chi, G, K, phi0, flux_a, mode, mu, sig)
+    J = np.empty(n)
+    _potentials(y, b, n, dx, chi, G, K, phi0, flux_a, mode, mu, sig, J)
     inv_dx = 1.0 / dx
     inv_dx2 = inv_dx * inv_dx
     # d mu_i / d phi_i and d(driving)_i / d phi_i for the local law
