@@ -34,23 +34,12 @@ import xarray as xr
 from matplotlib.figure import Figure
 
 from .kymograph import kymograph
+from .style import PAPER_STYLE
 
 __all__ = ["figure4", "figure6", "figure7", "figure8", "lpatt_table", "STYLE"]
 
 #: rc parameters of the paper figures
-STYLE: dict[str, Any] = {
-    "font.size": 8,
-    "axes.labelsize": 9,
-    "axes.titlesize": 8.5,
-    "legend.fontsize": 7,
-    "xtick.labelsize": 7.5,
-    "ytick.labelsize": 7.5,
-    "lines.linewidth": 1.3,
-    "axes.spines.top": False,
-    "axes.spines.right": False,
-    "savefig.dpi": 200,
-    "mathtext.fontset": "cm",
-}
+STYLE: dict[str, Any] = {**PAPER_STYLE, "axes.titlesize": 8.5, "lines.linewidth": 1.3}
 
 Runs = Sequence[tuple[Mapping[str, Any], xr.Dataset]]
 

@@ -34,6 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 from .. import patterns as pt
 from .. import stability as st
 from ..parameters import Parameters
+from .style import PAPER_STYLE
 
 __all__ = [
     "PAPER_BASE",
@@ -45,19 +46,7 @@ __all__ = [
 #: The paper's parameters of figure fig:NonLocalCoarsening (G = K varies).
 PAPER_BASE: Parameters = Parameters(phi_mean=0.4, chi=3.0, G=0.01, K=0.01, ell=2.0)
 
-_STYLE: dict[str, Any] = {
-    "font.size": 8,
-    "axes.labelsize": 9,
-    "axes.titlesize": 8,
-    "legend.fontsize": 7,
-    "xtick.labelsize": 7.5,
-    "ytick.labelsize": 7.5,
-    "lines.linewidth": 1.2,
-    "axes.spines.top": False,
-    "axes.spines.right": False,
-    "savefig.dpi": 200,
-    "mathtext.fontset": "cm",
-}
+_STYLE: dict[str, Any] = {**PAPER_STYLE, "axes.titlesize": 8}
 
 
 # ----------------------------------------------------------------------------- data

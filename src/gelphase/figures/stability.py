@@ -21,6 +21,7 @@ import xarray as xr
 from matplotlib.figure import Figure
 
 from .. import stability as st
+from .style import PAPER_STYLE
 
 __all__ = [
     "FIGURE2_BASE",
@@ -45,19 +46,7 @@ FIGURE2_CHI: dict[str, dict[int, float]] = {
     "B": {1: 2.5, 2: 2.33, 3: 2.212, 4: 2.15},
 }
 
-_STYLE: dict[str, Any] = {
-    "font.size": 8,
-    "axes.labelsize": 9,
-    "axes.titlesize": 9,
-    "legend.fontsize": 7,
-    "xtick.labelsize": 7.5,
-    "ytick.labelsize": 7.5,
-    "lines.linewidth": 1.2,
-    "axes.spines.top": False,
-    "axes.spines.right": False,
-    "savefig.dpi": 200,
-    "mathtext.fontset": "cm",
-}
+_STYLE: dict[str, Any] = PAPER_STYLE
 _CASE_COLORS = {1: "#1b3a6b", 2: "#2f7fc1", 3: "#e08a2b", 4: "#8c8c8c"}
 
 
