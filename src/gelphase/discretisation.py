@@ -163,17 +163,14 @@ def _jacobian_kernel(y, blocks, b, n, dx, chi, G, K, ell, phi0, flux_a, mode):
         ph = y[i * b]
         dmu0[i] = -1.0 / (1.0 - ph) - 1.0 / ph + 2.0 * chi - 2.0 * inv_dx2
         if mode == _LOCAL:
-            J = phi0 / ph
-            W2 = G * (1.0 + 1.0 / (J * J)) + K
+            Ji = J[i]
+            W2 = G * (1.0 + 1.0 / (Ji * Ji)) + K
             if flux_a:
-                dsig[i] = J * W2 / (ph * ph)  # dp/dphi
+                dsig[i] = Ji * W2 / (ph * ph)  # dp/dphi
             else:
-                dsig[i] = -W2 * J / ph  # dsigma/dphi
+                dsig[i] = -W2 * Ji / ph  # dsigma/dphi
         else:
             dsig[i] = 0.0
-    # derivative of sigma_i with respect to the auxiliary fields at point i
-    ds_aux = np.zeros(4)
-    ds_aux[1] = 1.0
     dphi = np.empty(4)  # d F_{j+1/2} / d phi_{j-1 .. j+2}
     daux = np.empty((2, 4))  # d F_{j+1/2} / d aux_{j, j+1}
     for j in range(n):
@@ -242,14 +239,14 @@ def _jacobian_kernel(y, blocks, b, n, dx, chi, G, K, ell, phi0, flux_a, mode):
     for i in range(n):
         ip = _wrap(i + 1, n)
         im = _wrap(i - 1, n)
-        J = phi0 / y[i * b]
-        Jp = phi0 / y[ip * b]
-        Jm = phi0 / y[im * b]
-        dJ = -J / y[i * b]
+        Ji = J[i]
+        Jp = J[ip]
+        Jm = J[im]
+        dJ = -Ji / y[i * b]
         dJp = -Jp / y[ip * b]
         dJm = -Jm / y[im * b]
-        jhp = 0.5 * (J + Jp)
-        jhm = 0.5 * (Jm + J)
+        jhp = 0.5 * (Ji + Jp)
+        jhm = 0.5 * (Jm + Ji)
         for f in range(1, b):
             if f == 1:
                 dsrc = G + K
@@ -262,12 +259,12 @@ def _jacobian_kernel(y, blocks, b, n, dx, chi, G, K, ell, phi0, flux_a, mode):
             up = y[ip * b + f]
             um = y[im * b + f]
             t = jhp * (up - u) - jhm * (u - um)
-            blocks[i, 3, f, f] += a * J * jhp
-            blocks[i, 1, f, f] += a * J * jhm
-            blocks[i, 2, f, f] += -1.0 - a * J * (jhp + jhm)
-            g_J = dsrc + a * t + a * J * 0.5 * ((up - u) - (u - um))
-            g_Jp = a * J * 0.5 * (up - u)
-            g_Jm = -a * J * 0.5 * (u - um)
+            blocks[i, 3, f, f] += a * Ji * jhp
+            blocks[i, 1, f, f] += a * Ji * jhm
+            blocks[i, 2, f, f] += -1.0 - a * Ji * (jhp + jhm)
+            g_J = dsrc + a * t + a * Ji * 0.5 * ((up - u) - (u - um))
+            g_Jp = a * Ji * 0.5 * (up - u)
+            g_Jm = -a * Ji * 0.5 * (u - um)
             blocks[i, 2, f, 0] += g_J * dJ
             blocks[i, 3, f, 0] += g_Jp * dJp
             blocks[i, 1, f, 0] += g_Jm * dJm
