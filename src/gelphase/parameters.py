@@ -152,6 +152,27 @@ class Parameters:
             raise ParameterError(f"missing required parameter(s): {', '.join(required)}")
         return cls(**data)
 
+    @classmethod
+    def from_attrs(cls, attrs: Any) -> "Parameters":
+        """Rebuild the parameters from the attributes of a run's dataset (``ds.attrs``).
+
+        Every parameter is stored as one attribute under its own name; other attributes are
+        ignored. Missing optional parameters take their defaults, a missing required one raises
+        :class:`ParameterError`.
+        """
+        names = [f.name for f in dataclasses.fields(cls)]
+        data: dict[str, Any] = {}
+        for name in names:
+            if name not in attrs:
+                continue
+            value = attrs[name]
+            if isinstance(value, bytes):
+                value = value.decode()
+            elif hasattr(value, "item") and getattr(value, "ndim", 0) == 0:
+                value = value.item()
+            data[name] = value
+        return cls.from_dict(data)
+
     def to_toml(self) -> str:
         """TOML table text (``key = value`` lines) of all fields."""
         return tomli_w.dumps(self.to_dict())
