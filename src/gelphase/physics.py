@@ -3,12 +3,19 @@
 Every function works element-wise on numpy arrays (or floats). Equation labels refer to
 the paper: Paulin, Qiang & Zwicker (2025), "Dynamics of phase separation in non-local
 elastic networks". All quantities are non-dimensional (see :mod:`gelphase.parameters`).
+
+The elastic formulas here are the neo-Hookean law's (the paper's), kept as conveniences with
+explicit ``G, K`` arguments; every law, this one included, is defined in ``model/laws/`` and the
+functions below evaluate :class:`~gelphase.model.laws.neo_hookean.NeoHookean`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from .model.fluxes.form_a import FluxA
+from .model.laws.neo_hookean import NeoHookean
 
 __all__ = [
     "flory_huggins_density",
@@ -59,7 +66,7 @@ def strain_energy(J: ArrayLike, G: float, K: float) -> NDArray:
     ``W(J) = G/2 (J^2 - 1 - 2 log J) + K/2 (J - 1)^2``
     """
     J = np.asarray(J, dtype=float)
-    return 0.5 * G * (J * J - 1.0 - 2.0 * np.log(J)) + 0.5 * K * (J - 1.0) ** 2
+    return NeoHookean.energy(J, np.log(J), (G, K))
 
 
 def local_stress(J: ArrayLike, G: float, K: float) -> NDArray:
@@ -68,13 +75,13 @@ def local_stress(J: ArrayLike, G: float, K: float) -> NDArray:
     ``sigma = G (J - 1/J) + K (J - 1)``
     """
     J = np.asarray(J, dtype=float)
-    return G * (J - 1.0 / J) + K * (J - 1.0)
+    return NeoHookean.stress(J, (G, K))
 
 
 def strain_energy_curvature(J: ArrayLike, G: float, K: float) -> NDArray:
     """``W''(J) = G (1 + 1/J^2) + K``, the incremental stiffness of the local law."""
     J = np.asarray(J, dtype=float)
-    return G * (1.0 + 1.0 / (J * J)) + K
+    return NeoHookean.stiffness(J, (G, K))
 
 
 def elastic_pressure(J: ArrayLike, G: float, K: float, phi0: float = 1.0) -> NDArray:
@@ -102,4 +109,4 @@ def star_stress(J_smoothed: ArrayLike, G: float) -> NDArray:
 def mobility(phi: ArrayLike) -> NDArray:
     """Solvent mobility Lambda(phi) / Lambda = (1 - phi) phi (paper, section 2.5)."""
     phi = np.asarray(phi, dtype=float)
-    return (1.0 - phi) * phi
+    return FluxA.mobility(phi)

@@ -90,7 +90,9 @@ import numpy as np
 import xarray as xr
 from numpy.typing import ArrayLike, NDArray
 
-from .parameters import FLUX_FORMS, STRESS_LAWS, ParameterError, Parameters
+from .model.fluxes import get_flux
+from .model.laws import get_law
+from .parameters import ParameterError, Parameters, numeric_parameters, parameter_specs
 
 __all__ = [
     "ParamsLike",
@@ -122,21 +124,19 @@ CASE_DESCRIPTIONS: dict[int, str] = {
 }
 """Short description of each instability case (paper, figure fig:Dispersion)."""
 
-_NAMES: tuple[str, ...] = ("phi_mean", "chi", "G", "K", "ell", "phi0", "flux", "stress")
-_DEFAULTS: dict[str, Any] = {
-    "G": 0.0,
-    "K": 0.0,
-    "ell": 0.0,
-    "phi0": 1.0,
-    "flux": "A",
-    "stress": "paper",
-}
+_SPECS = parameter_specs()
+_NAMES: tuple[str, ...] = tuple(_SPECS)
 _TINY = 1e-300
 
 
 # ----------------------------------------------------------------------------- parameters
 def _resolve(params: ParamsLike, overrides: Mapping[str, Any], required: tuple[str, ...]) -> dict:
-    """Merge, complete and validate parameters; return a dict of numpy arrays."""
+    """Merge, complete and validate parameters; return a dict of numpy arrays.
+
+    Names, defaults and ranges come from the parameter declarations
+    (:func:`gelphase.parameters.parameter_specs`); a law's own parameters are NaN where another
+    law is selected and must be given where theirs is.
+    """
     values: dict[str, Any] = {}
     if params is None:
         pass
@@ -158,49 +158,35 @@ def _resolve(params: ParamsLike, overrides: Mapping[str, Any], required: tuple[s
     missing = [name for name in required if name not in values]
     if missing:
         raise ParameterError(f"missing required parameter(s): {', '.join(missing)}")
-    for name, default in _DEFAULTS.items():
-        values.setdefault(name, default)
 
     out: dict[str, NDArray] = {}
-    for name in ("phi_mean", "chi", "G", "K", "ell", "phi0"):
-        if name not in values:
-            continue
-        try:
-            arr = np.asarray(values[name], dtype=float)
-        except (TypeError, ValueError):
-            raise ParameterError(f"{name} = {values[name]!r} is not a real number") from None
-        if not np.all(np.isfinite(arr)):
-            raise ParameterError(
-                f"{name} = {_first_bad(arr, ~np.isfinite(arr))} is not finite: a finite real "
-                "number is required"
-            )
-        out[name] = arr
-    checks = {
-        "phi_mean": (lambda v: (v > 0) & (v < 1), "the mean network fraction must satisfy "
-                     "0 < phi_mean < 1"),
-        "phi0": (lambda v: (v > 0) & (v <= 1), "the relaxed network fraction must satisfy "
-                 "0 < phi0 <= 1"),
-        "G": (lambda v: v >= 0, "G must be >= 0"),
-        "K": (lambda v: v >= 0, "K must be >= 0"),
-        "ell": (lambda v: v >= 0, "ell must be >= 0"),
-    }
-    for name, (ok, message) in checks.items():
-        if name in out:
-            good = ok(out[name])
-            if not np.all(good):
+    for name, spec in _SPECS.items():
+        if name in values and values[name] is not None:
+            out[name] = spec.check_array(values[name])
+        elif not spec.required and spec.default is not None:
+            out[name] = np.asarray(spec.default)
+    rheology = out["rheology"]
+    for law_name in np.unique(rheology):
+        law = get_law(str(law_name))
+        selected = rheology == law_name
+        for spec in law.parameters:
+            if spec.name not in out:
                 raise ParameterError(
-                    f"{name} = {_first_bad(out[name], ~good)} is out of range: {message}"
+                    f"rheology = {str(law_name)!r} needs {spec.name} ({spec.description})"
                 )
-    for name, allowed, what in (("flux", FLUX_FORMS, "flux form"), ("stress", STRESS_LAWS,
-                                                                     "stress law")):
-        arr = np.asarray(values[name])
-        good = np.isin(arr, allowed)
-        if not np.all(good):
-            raise ParameterError(
-                f"{name} = {_first_bad(arr, ~good)!r} is not a known {what}: choose one of "
-                f"{allowed}"
-            )
-        out[name] = arr
+        if law.parameters:
+            a = law.arguments({**out, "G": 0.0, "K": 0.0})
+            Jb = out["phi0"] / out["phi_mean"]
+            ok = np.asarray(law.admissible(Jb, a)) | ~selected
+            if not np.all(ok):
+                bad = np.broadcast_to(~ok, np.broadcast_shapes(ok.shape, Jb.shape))
+                raise ParameterError(
+                    f"the homogeneous state is not admissible for rheology = {str(law_name)!r} "
+                    f"({law.admissible_rule}) at J_mean = phi0/phi_mean = "
+                    f"{_first_bad(np.broadcast_to(Jb, bad.shape), bad):.6g}"
+                )
+    for spec_name in numeric_parameters():
+        out.setdefault(spec_name, np.asarray(np.nan))
     return out
 
 
@@ -248,17 +234,35 @@ class DispersionCoefficients:
 
 
 def _elastic(v: dict) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-    """chi-independent coefficients c1, c2, a2 = a^2 and the prefactor C."""
+    """chi-independent coefficients c1, c2, a2 = a^2 and the prefactor C.
+
+    The law gives the stress response ``b1 E + b2 E^2`` (``NetworkLaw.linear_response``), the
+    flux form its mobility M and weight c: ``C = M(pb) c(pb)``, ``c_i = Jb b_i / (pb c(pb))``.
+    """
     pb, phi0 = v["phi_mean"], v["phi0"]
-    G, K, ell = v["G"], v["K"], v["ell"]
     Jb = phi0 / pb
-    pbn = np.where(v["flux"] == "A", pb * pb, pb)
-    variational = v["stress"] == "variational"
-    B = G * (Jb + 1.0 / Jb) + K * Jb
-    c1 = np.where(variational, (G + K) * Jb, B) / pbn
-    c2 = np.where(variational, G / Jb, 0.0) / pbn
-    a2 = (ell * Jb) ** 2
-    prefactor = (1.0 - pb) * pbn
+    shape = np.broadcast_shapes(*(np.shape(x) for name, x in v.items() if name != "chi"))
+    b1 = np.zeros(shape)
+    b2 = np.zeros(shape)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for name in np.unique(v["rheology"]):
+            law = get_law(str(name))
+            r1, r2 = law.linear_response(v["stress"], Jb, law.arguments(v))
+            selected = v["rheology"] == name
+            b1 = np.where(selected, r1, b1)
+            b2 = np.where(selected, r2, b2)
+        prefactor = np.zeros(shape)
+        weight = np.ones(shape)
+        for name in np.unique(v["flux"]):
+            flux = get_flux(str(name))
+            selected = v["flux"] == name
+            w = flux.mu_weight(pb) * np.ones(shape)
+            prefactor = np.where(selected, flux.mobility(pb) * w, prefactor)
+            weight = np.where(selected, w, weight)
+    factor = Jb / (pb * weight)
+    c1 = factor * b1
+    c2 = factor * b2
+    a2 = (v["ell"] * Jb) ** 2
     return c1, c2, a2, prefactor
 
 
@@ -1071,6 +1075,8 @@ def phase_diagram(
         if name == "K" and K_over_G is not None:
             continue
         value = v[name]
+        if _SPECS[name].default is None and np.all(np.isnan(value)):
+            continue  # a law's own parameter, unused here
         attrs[name] = value.item() if np.ndim(value) == 0 else value
     if K_over_G is not None:
         attrs["K_over_G"] = float(K_over_G)

@@ -1,0 +1,30 @@
+"""Flux form B, ``phi j_s = -(1-phi) phi (mu_x + sigma_x)``: the law whose linearisation is the
+dispersion relation the paper prints (eq. Dispersion). Not a gradient flow of F.
+"""
+
+from .base import FluxForm
+
+
+class FluxB(FluxForm):
+    """``M = (1 - phi) phi``, ``c = 1``: linearises to the paper's eq. Dispersion."""
+
+    name = "B"
+    description = "as linearised in the paper (eq. Dispersion); not a gradient flow"
+    gradient_flow = False
+    pressure_form = False
+
+    @staticmethod
+    def mobility(phi):
+        return phi * (1.0 - phi)
+
+    @staticmethod
+    def mobility_dphi(phi):
+        return 1.0 - 2.0 * phi
+
+    @staticmethod
+    def mu_weight(phi):
+        return 1.0
+
+    @staticmethod
+    def mu_weight_dphi(phi):
+        return 0.0
