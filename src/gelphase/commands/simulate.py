@@ -6,20 +6,14 @@ import argparse
 import sys
 from typing import Any
 
-from ..parameters import FLUX_FORMS, STRESS_LAWS
+from ..parameters import parameter_specs
+from ._options import add_parameter_arguments
 
 __all__ = ["add_parser", "run"]
 
-# flag -> (table, key)
+# flag -> (table, key); every model parameter overrides its key of [parameters]
 _OVERRIDES = {
-    "phi_mean": ("parameters", "phi_mean"),
-    "chi": ("parameters", "chi"),
-    "G": ("parameters", "G"),
-    "K": ("parameters", "K"),
-    "ell": ("parameters", "ell"),
-    "phi0": ("parameters", "phi0"),
-    "flux": ("parameters", "flux"),
-    "stress": ("parameters", "stress"),
+    **{name: ("parameters", name) for name in parameter_specs()},
     "L": ("grid", "L"),
     "dx": ("grid", "dx"),
     "t_end": ("time", "t_end"),
@@ -48,14 +42,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="continue an interrupted run writing to -o")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     g = p.add_argument_group("overrides")
-    g.add_argument("--phi-mean", dest="phi_mean", type=float)
-    g.add_argument("--chi", type=float)
-    g.add_argument("--G", dest="G", type=float)
-    g.add_argument("--K", dest="K", type=float)
-    g.add_argument("--ell", type=float)
-    g.add_argument("--phi0", type=float)
-    g.add_argument("--flux", choices=FLUX_FORMS)
-    g.add_argument("--stress", choices=STRESS_LAWS)
+    add_parameter_arguments(g, defaults=False)
     g.add_argument("--L", dest="L", type=float)
     g.add_argument("--dx", type=float)
     g.add_argument("--t-end", dest="t_end", type=float)

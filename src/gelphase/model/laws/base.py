@@ -134,6 +134,8 @@ class NetworkLaw:
     parameters: ClassVar[tuple[NumberSpec, ...]] = ()
     #: the treatment class of each name in :data:`TREATMENTS`
     treatments: ClassVar[Mapping[str, type[Treatment]]] = {}
+    #: values of the law's own parameters for a typical case (documentation, standard tests)
+    example: ClassVar[Mapping[str, float]] = {}
 
     _registry: ClassVar[dict[str, type["NetworkLaw"]]] = {}
 

@@ -98,6 +98,7 @@ class Gent(NetworkLaw):
     parameters = (JM,)
     treatments = {"paper": GentPaper, "variational": GentVariational}
     admissible_rule = "J^2 - 1 < Jm"
+    example = {"Jm": 20.0}
 
     @staticmethod
     def energy(J, lnJ, a):
