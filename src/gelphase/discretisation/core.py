@@ -208,20 +208,17 @@ class Discretisation:
         if not (lo > 0.0 and hi < 1.0):
             return f"phi left (0, 1): min {lo:.3g}, max {hi:.3g}"
         a = tuple(self.law_arguments)
-        J = self.params.phi0 / phi
+        t = self.treatment
+        if t is None or t.limited == "J":
+            J, what, symbol = self.params.phi0 / phi, "swelling", "J"
+        else:
+            J, what, symbol = y[self.fields.index(t.limited)::b], "smoothed swelling", "J~"
         ok = self.law.admissible(J, a)
         if not np.all(ok):
             i = int(np.argmin(ok))
-            return (f"the swelling left the admissible set of the {self.law.name} law "
-                    f"({self.law.admissible_rule}): J = {J[i]:.6g} at x = {self.grid.x[i]:g}")
-        if "Jt" in self.fields:
-            Jt = y[self.fields.index("Jt")::b]
-            ok = self.law.admissible(Jt, a)
-            if not np.all(ok):
-                i = int(np.argmin(ok))
-                return (f"the smoothed swelling left the admissible set of the {self.law.name} "
-                        f"law ({self.law.admissible_rule}): J~ = {Jt[i]:.6g} at "
-                        f"x = {self.grid.x[i]:g}")
+            return (f"the {what} left the admissible set of the {self.law.name} law "
+                    f"({self.law.admissible_rule}): {symbol} = {J[i]:.6g} at "
+                    f"x = {self.grid.x[i]:g}")
         return None
 
     def smoothed_swelling(self, phi: NDArray) -> NDArray[np.float64]:

@@ -60,6 +60,8 @@ class Treatment:
     fields: ClassVar[tuple[str, ...]] = ()
     #: True if the stress is the exact variational derivative of the non-local energy
     variational: ClassVar[bool] = False
+    #: the swelling the law's admissible set applies to: the local ``"J"`` or a smoothed field
+    limited: ClassVar[str] = "J"
 
     @staticmethod
     def source(f, J, y, k, a):  # pragma: no cover - interface

@@ -31,7 +31,9 @@ Non-local treatments (the neo-Hookean fields ``s1``, ``Jt``, ``v``):
   response in the form ``b1 E + b2 E^2`` (``b1 = G + K``, ``b2 = G (1/Jb^2 + Delta''(Jb))``),
   so the closed forms of the stability analysis hold, and (iv) limits the stiffening by the
   smoothed swelling, i.e. the network's extension averaged over the non-locality length.
-  The admissible set then also requires ``J~^2 - 1 < J_m``.
+  The admissible set is then ``J~^2 - 1 < J_m``: the limit applies to the smoothed swelling,
+  so a domain narrower than ``ell`` may swell locally past ``sqrt(1 + J_m)``; with the
+  ``"paper"`` treatment (and for ``ell = 0``) it applies to the local swelling ``J``.
 """
 
 from __future__ import annotations
@@ -69,6 +71,8 @@ class GentPaper(NeoHookeanPaper):
 
 class GentVariational(NeoHookeanVariational):
     """``sigma = s1 - G v`` with ``v = g * (1/J~ - Delta'(J~))``, ``Delta' = J x / (J_m - x)``."""
+
+    limited = "Jt"  # the stiffening limits the smoothed swelling
 
     @staticmethod
     def source(f, J, y, k, a):
