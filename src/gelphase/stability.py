@@ -111,6 +111,7 @@ __all__ = [
     "stiffness_spinodal_macroscopic",
     "stiffness_spinodal_patterned",
     "phase_diagram",
+    "summary",
 ]
 
 ParamsLike = Parameters | Mapping[str, Any] | None
@@ -1085,3 +1086,30 @@ def phase_diagram(
         else:
             attrs["K"] = float(K_over_G * float(np.asarray(v["G"])))
     return xr.Dataset(data_vars, coords=coords, attrs=attrs)
+
+
+def _finite_or_none(x: Any) -> float | None:
+    x = float(x)
+    return x if np.isfinite(x) else None
+
+
+def summary(params: ParamsLike = None, **kwargs: Any) -> dict[str, Any]:
+    """Stability summary of one parameter point as a JSON-ready dictionary.
+
+    Keys: ``case`` (int), ``k_star``, ``s_max``, ``band`` (``[k1, k2]`` or ``None``),
+    ``chi_spinodal_macro``, ``chi_spinodal_patterned``. Non-finite numbers become ``None``.
+    This is what ``gelphase stability --json`` prints.
+    """
+    k_star, s_max = most_unstable_wavenumber(params, **kwargs)
+    k1, k2 = unstable_band(params, **kwargs)
+    band = None
+    if np.isfinite(float(k1)) and np.isfinite(float(k2)):
+        band = [float(k1), float(k2)]
+    return {
+        "case": int(instability_case(params, **kwargs)),
+        "k_star": _finite_or_none(k_star),
+        "s_max": _finite_or_none(s_max),
+        "band": band,
+        "chi_spinodal_macro": _finite_or_none(chi_spinodal_macroscopic(params, **kwargs)),
+        "chi_spinodal_patterned": _finite_or_none(chi_spinodal_patterned(params, **kwargs)),
+    }

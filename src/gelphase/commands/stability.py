@@ -8,6 +8,7 @@ import math
 from typing import Any
 
 from ..parameters import Parameters
+from ..stability import summary as analyse
 from ._options import add_parameter_arguments, parameters_from_args
 
 __all__ = ["add_parser", "run", "analyse"]
@@ -30,34 +31,6 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="FILE", default=None,
                    help="write the dispersion curve s(k) to FILE (format from the extension)")
     return p
-
-
-def _finite_or_none(x: float) -> float | None:
-    x = float(x)
-    return x if math.isfinite(x) else None
-
-
-def analyse(params: Parameters) -> dict[str, Any]:
-    """Stability summary of ``params`` as a JSON-ready dictionary.
-
-    Keys: ``case`` (int), ``k_star``, ``s_max``, ``band`` (``[k1, k2]`` or ``None``),
-    ``chi_spinodal_macro``, ``chi_spinodal_patterned``. Non-finite numbers become ``None``.
-    """
-    from .. import stability as st
-
-    k_star, s_max = st.most_unstable_wavenumber(params)
-    k1, k2 = st.unstable_band(params)
-    band = None
-    if math.isfinite(float(k1)) and math.isfinite(float(k2)):
-        band = [float(k1), float(k2)]
-    return {
-        "case": int(st.instability_case(params)),
-        "k_star": _finite_or_none(k_star),
-        "s_max": _finite_or_none(s_max),
-        "band": band,
-        "chi_spinodal_macro": _finite_or_none(st.chi_spinodal_macroscopic(params)),
-        "chi_spinodal_patterned": _finite_or_none(st.chi_spinodal_patterned(params)),
-    }
 
 
 def _format(params: Parameters, result: dict[str, Any]) -> str:
@@ -108,7 +81,8 @@ def _plot(params: Parameters, result: dict[str, Any], path: str) -> None:
     ax.set_ylabel(r"growth rate $s$")
     ax.set_title(
         rf"$\bar\phi={params.phi_mean:g}$, $\chi={params.chi:g}$, $G={params.G:g}$, "
-        rf"$K={params.K:g}$, $\ell={params.ell:g}$ (flux {params.flux}, {params.stress})",
+        rf"$K={params.K:g}$, $\ell={params.ell:g}$ (flux {params.flux}, {params.stress}"
+        + (f", {params.rheology}" if params.rheology != "neo-hookean" else "") + ")",
         fontsize=8,
     )
     ax.legend(frameon=False, fontsize=8)

@@ -1,0 +1,58 @@
+"""The network law and its own parameters on the command line, in run files and in sweeps."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from gelphase import Parameters
+from gelphase.cli import main
+from gelphase.stability import summary
+
+
+def test_stability_json_for_gent(capsys):
+    assert main(["stability", "--phi-mean", "0.4", "--chi", "3", "--G", "0.01", "--K", "0.01",
+                 "--ell", "2", "--rheology", "gent", "--Jm", "20", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    expected = summary(Parameters(phi_mean=0.4, chi=3, G=0.01, K=0.01, ell=2, rheology="gent",
+                                  Jm=20))
+    assert out == expected
+    # stiffening moves the macroscopic spinodal to larger chi than the neo-Hookean one
+    nh = summary(Parameters(phi_mean=0.4, chi=3, G=0.01, K=0.01, ell=2))
+    assert out["chi_spinodal_macro"] > nh["chi_spinodal_macro"]
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--rheology", "gent"], "rheology = 'gent' needs Jm, the limiting value of I1 - 3 (Jm > 0)"),
+        (["--Jm", "20"], "Jm = 20 is a parameter of rheology = 'gent', not of rheology = 'neo-hookean'"),
+        (["--rheology", "gent", "--Jm", "4"], "Jm = 4 is too small for the homogeneous state"),
+    ],
+)
+def test_stability_bad_law_input_is_one_clear_line(extra, message):
+    proc = subprocess.run(
+        [sys.executable, "-m", "gelphase.cli", "stability", "--phi-mean", "0.4", "--chi", "3",
+         "--G", "0.01", *extra],
+        capture_output=True, text=True,
+    )
+    assert proc.returncode != 0
+    assert message in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_rheology_flags_override_a_run_file(tmp_path):
+    from gelphase.config import load_run_config
+
+    path = tmp_path / "run.toml"
+    path.write_text('[parameters]\nphi_mean = 0.4\nchi = 3.0\nG = 0.01\nK = 0.01\n'
+                    'rheology = "gent"\nJm = 50.0\n[grid]\nL = 100.0\n[time]\nt_end = 10.0\n')
+    cfg = load_run_config(path, {"parameters": {"Jm": 30.0}})
+    assert cfg.params.rheology == "gent" and cfg.params.Jm == 30.0
+    path.write_text('[parameters]\nphi_mean = 0.4\nchi = 3.0\nJm = 50.0\n'
+                    '[grid]\nL = 100.0\n[time]\nt_end = 10.0\n')
+    from gelphase import ParameterError
+
+    with pytest.raises(ParameterError, match="Jm = 50 is a parameter of rheology = 'gent'"):
+        load_run_config(path)
