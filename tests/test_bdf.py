@@ -22,9 +22,10 @@ def test_state_round_trip_continues_bit_identically(ell):
     disc, y0 = _problem(ell)
     a = BDFIntegrator(disc, 0.0, y0)
     a.advance(300.0)
-    state = a.get_state()
-    b = BDFIntegrator(disc, 0.0, y0)
-    b.set_state({k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in state.items()})
+    state = a.checkpoint_state()
+    assert {"D", "jac", "c_lu", "newton_rate", "stats_steps"} <= set(state)
+    b = BDFIntegrator.restore(disc, {k: np.asarray(v).copy() for k, v in state.items()})
+    assert b.order == a.order and b.h == a.h and b.t == a.t
     for t in (500.0, 2000.0, 1e4):
         np.testing.assert_array_equal(a.advance(t), b.advance(t))
     assert a.stats.steps == b.stats.steps and a.stats.factorizations == b.stats.factorizations

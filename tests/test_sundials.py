@@ -16,7 +16,7 @@ from gelphase import Parameters  # noqa: E402
 from gelphase.discretisation import Discretisation  # noqa: E402
 from gelphase.grid import PeriodicGrid  # noqa: E402
 from gelphase.integrators import IntegrationError, get_integrator  # noqa: E402
-from gelphase.integrators import sundials  # noqa: E402
+from gelphase.integrators import _sundae_internals, sundials  # noqa: E402
 from gelphase.integrators.sundials import IDAIntegrator, jacobian_pattern  # noqa: E402
 
 PHI_MEAN = 0.4
@@ -146,7 +146,7 @@ def test_portable_counters_without_ida_memory(monkeypatch):
     disc = make_disc(ell=2.0, L=50.0)
     y0 = noisy_state(disc)
     native = IDAIntegrator(disc, 0.0, y0, rtol=1e-6, atol=1e-8)
-    monkeypatch.setattr(sundials._IDAMemory, "attach", classmethod(lambda cls, solver: None))
+    monkeypatch.setattr(_sundae_internals.IDAMemory, "attach", classmethod(lambda cls, solver: None))
     with pytest.warns(RuntimeWarning, match="SuppressAlg"):
         portable = IDAIntegrator(disc, 0.0, y0, rtol=1e-6, atol=1e-8)
     assert not portable.native_counters
@@ -289,7 +289,22 @@ def test_iteration_matrix_matches_jacobian(ell, stress):
 
 
 def test_missing_sksundae_gives_clear_import_error(monkeypatch):
+    """Without scikit-sundae "ida" stays registered, and selecting it says what to install."""
+    from gelphase import Parameters, Simulation
+    from gelphase.integrators import registered_integrators
+
     monkeypatch.setitem(sys.modules, "sksundae", None)
-    monkeypatch.delitem(sys.modules, "gelphase.integrators.sundials")
-    with pytest.raises(ImportError, match=r"pip install gelphase\[sundials\]"):
-        importlib.import_module("gelphase.integrators.sundials")
+    monkeypatch.setitem(sys.modules, "sksundae.ida", None)
+    monkeypatch.delitem(sys.modules, "gelphase.integrators._sundae_internals")
+    monkeypatch.delattr(sys.modules["gelphase.integrators"], "_sundae_internals")
+    message = r"the SUNDIALS IDA integrator \('ida'\) needs scikit-sundae: .* pip install gelphase\[sundials\]"
+    with pytest.raises(ImportError, match=message):
+        importlib.import_module("gelphase.integrators._sundae_internals")
+    assert "ida" in registered_integrators()
+    with pytest.raises(ImportError, match=message):
+        get_integrator("ida")
+    with pytest.raises(ImportError, match=message):  # before any work
+        Simulation(Parameters(phi_mean=0.4, chi=3), L=20, t_end=1, solver="ida")
+    disc = make_disc(L=20.0)
+    with pytest.raises(ImportError, match=message):
+        IDAIntegrator(disc, 0.0, noisy_state(disc))

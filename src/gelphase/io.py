@@ -6,15 +6,21 @@ file:
 ``run.json``
     the run's configuration (parameters, grid, times, seed, solver options);
 ``row-000012.npz``
-    one record per output time (fields and scalar diagnostics), written atomically
-    (temporary file + ``os.replace``), so a record is either complete or absent;
+    one record per output time: its time, the fields (when stored at that time) and the
+    values of the observers evaluated there (built-in diagnostics and user observers, see
+    :mod:`gelphase.observers`), each under its own name; written atomically (temporary file +
+    ``os.replace``), so a record is either complete or absent;
 ``checkpoint.npz``
-    the integrator state after the last checkpointed output time, written atomically.
+    the index of the next output time and the integrator's checkpoint state (keys
+    ``integrator_<key>``, opaque here) after the last checkpointed output time, written
+    atomically.
 
 :func:`assemble` turns the records into one netCDF file (h5netcdf engine, compressed,
-written to a temporary name and renamed), row by row so memory stays bounded. A run killed
-at any moment leaves a directory from which ``resume`` continues; a run that fails with an
-error is assembled from the records it has, so its output stays valid and readable.
+written to a temporary name and renamed), row by row so memory stays bounded; the recorded
+quantities are described by :class:`RecordedVariable` (name, long name, interval in output
+steps). A run killed at any moment leaves a directory from which ``resume`` continues; a run
+that fails with an error is assembled from the records it has, so its output stays valid and
+readable.
 """
 
 from __future__ import annotations
@@ -22,6 +28,8 @@ from __future__ import annotations
 import json
 import os
 import shutil
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -30,30 +38,36 @@ import numpy as np
 import xarray as xr
 from numpy.typing import NDArray
 
-__all__ = ["RunDirectory", "assemble", "open_run", "FIELD_NAMES", "SCALAR_NAMES"]
+from .observers import BUILTIN_NAMES, BUILTIN_OBSERVERS
+
+__all__ = ["RunDirectory", "RecordedVariable", "assemble", "open_run", "FIELD_NAMES", "SCALAR_NAMES"]
 
 FIELD_NAMES = ("phi", "sigma")
-SCALAR_NAMES = (
-    "free_energy",
-    "mass",
-    "droplet_count",
-    "mean_droplet_size",
-    "pattern_length",
-    "peak_wavelength",
-    "step_size",
-    "steps",
-)
+#: the built-in diagnostics recorded at every output time (:data:`gelphase.observers.BUILTIN_NAMES`)
+SCALAR_NAMES = BUILTIN_NAMES
 
-_SCALAR_DOCS = {
-    "free_energy": "total free energy F of the discrete state (paper eq. PsiTot)",
-    "mass": "network volume sum(phi) dx (conserved)",
-    "droplet_count": "number of droplets (periodic runs with phi below the threshold)",
-    "mean_droplet_size": "mean droplet length R in the lab frame",
-    "pattern_length": "L / droplet_count",
-    "peak_wavelength": "wavelength of the structure-factor peak",
-    "step_size": "integrator step size when the output time was reached",
-    "steps": "accepted integrator steps up to this output time",
-}
+
+@dataclass(frozen=True)
+class RecordedVariable:
+    """A quantity stored under ``name`` in the records of every ``interval``-th output time.
+
+    In the assembled file it is a variable on the ``time`` dimension (``interval = 1``) or on
+    its own dimension and coordinate ``time_<name>`` (the times at which it was recorded);
+    array values add dimensions ``<name>_dim_0``, ... ``attrs`` are further variable attributes.
+    """
+
+    name: str
+    long_name: str
+    interval: int = 1
+    attrs: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def time_dim(self) -> str:
+        return "time" if self.interval == 1 else f"time_{self.name}"
+
+
+def _builtin_variables() -> list[RecordedVariable]:
+    return [RecordedVariable(o.name, o.long_name) for o in BUILTIN_OBSERVERS]
 
 
 def _atomic_savez(path: Path, **arrays: Any) -> None:
@@ -95,15 +109,18 @@ class RunDirectory:
     def _row_path(self, index: int) -> Path:
         return self.path / f"row-{index:06d}.npz"
 
-    def write_row(self, index: int, time: float, fields: dict[str, NDArray] | None,
-                  scalars: dict[str, float]) -> None:
-        """Record output number ``index`` (fields may be None: not stored at this time)."""
+    def write_row(self, index: int, time: float, fields: Mapping[str, NDArray] | None,
+                  values: Mapping[str, Any]) -> None:
+        """Record output number ``index``: the fields (None: not stored at this time) and the
+        observed values (name -> number or array)."""
         arrays: dict[str, Any] = {"time": np.float64(time)}
         for name in FIELD_NAMES:
             if fields is not None:
                 arrays[name] = np.asarray(fields[name], dtype=float)
-        for name in SCALAR_NAMES:
-            arrays[name] = np.float64(scalars.get(name, np.nan))
+        for name, value in values.items():
+            if name == "time" or name in FIELD_NAMES:
+                raise ValueError(f"a recorded value cannot be named {name!r}")
+            arrays[name] = np.asarray(value, dtype=float)
         _atomic_savez(self._row_path(index), **arrays)
 
     def rows(self) -> list[int]:
@@ -135,12 +152,25 @@ class RunDirectory:
         shutil.rmtree(self.path, ignore_errors=True)
 
 
-def assemble(run: RunDirectory, x: NDArray, attrs: dict[str, Any], n_times: int | None = None) -> Path:
+def _value_shape(run: RunDirectory, rows: Sequence[int], var: RecordedVariable) -> tuple[int, ...]:
+    """Shape of ``var``'s values (from the first record holding it; () if there is none)."""
+    for index in rows:
+        if index % var.interval == 0:
+            rec = run.read_row(index)
+            if var.name in rec:
+                return tuple(rec[var.name].shape)
+    return ()
+
+
+def assemble(run: RunDirectory, x: NDArray, attrs: dict[str, Any], n_times: int | None = None,
+             variables: Sequence[RecordedVariable] | None = None) -> Path:
     """Write the records of ``run`` into its netCDF output file; returns the path.
 
     Records are copied one at a time. Fields not stored at an output time are NaN rows
-    (they cost almost nothing after compression).
+    (they cost almost nothing after compression). ``variables`` describes the recorded
+    quantities (default: the built-in diagnostics).
     """
+    variables = _builtin_variables() if variables is None else list(variables)
     rows = run.rows()
     n = len(rows) if n_times is None else min(n_times, len(rows))
     rows = rows[:n]
@@ -164,10 +194,25 @@ def assemble(run: RunDirectory, x: NDArray, attrs: dict[str, Any], n_times: int 
             )
         fields["phi"].attrs["long_name"] = "network volume fraction phi"
         fields["sigma"].attrs["long_name"] = "elastic Cauchy stress sigma"
-        scalars = {}
-        for name in SCALAR_NAMES:
-            scalars[name] = f.create_variable(name, ("time",), float)
-            scalars[name].attrs["long_name"] = _SCALAR_DOCS[name]
+        recorded = {}
+        time_coords = {}
+        for var in variables:
+            shape = _value_shape(run, rows, var)
+            if var.interval != 1:
+                size = sum(1 for index in rows if index % var.interval == 0)
+                f.dimensions[var.time_dim] = size
+                tc = f.create_variable(var.time_dim, (var.time_dim,), float)
+                tc.attrs["long_name"] = f"output times at which {var.name} was recorded"
+                time_coords[var.name] = tc
+            dims = [f"{var.name}_dim_{i}" for i in range(len(shape))]
+            for dim, size in zip(dims, shape):
+                f.dimensions[dim] = size
+            v = f.create_variable(var.name, (var.time_dim, *dims), float, fillvalue=np.nan)
+            v.attrs["long_name"] = var.long_name
+            for key, value in var.attrs.items():
+                v.attrs[key] = value
+            recorded[var.name] = (var, v, shape)
+        position = dict.fromkeys(recorded, 0)
         stored = []
         for k, index in enumerate(rows):
             rec = run.read_row(index)
@@ -176,8 +221,21 @@ def assemble(run: RunDirectory, x: NDArray, attrs: dict[str, Any], n_times: int 
                 stored.append(float(rec["time"]))
                 for name in FIELD_NAMES:
                     fields[name][k, :] = rec[name]
-            for name in SCALAR_NAMES:
-                scalars[name][k] = rec[name]
+            for name, (var, v, shape) in recorded.items():
+                if index % var.interval:
+                    continue
+                pos = k if var.interval == 1 else position[name]
+                position[name] += 1
+                if var.interval != 1:
+                    time_coords[name][pos] = rec["time"]
+                if name not in rec:
+                    continue  # (not recorded: stays NaN)
+                if rec[name].shape != shape:
+                    raise ValueError(
+                        f"{name} has values of shape {rec[name].shape} at t = {float(rec['time']):g} "
+                        f"but of shape {shape} before: its values must have a fixed shape"
+                    )
+                v[pos] = rec[name]
         for key, value in attrs.items():
             f.attrs[key] = value
         f.attrs["field_times"] = np.asarray(stored, dtype=float)

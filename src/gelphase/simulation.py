@@ -3,9 +3,11 @@
 :func:`simulate` is the one-call interface; :class:`Simulation` gives control (resume,
 inspection). A run advances the semi-discrete model of :mod:`gelphase.discretisation` with
 an integrator chosen by name (:mod:`gelphase.integrators`) and records, at every output
-time, the fields phi and sigma (at all or selected times) and scalar diagnostics (free
-energy, mass, droplet statistics). Output is streamed to disk as it is produced
-(:mod:`gelphase.io`) and a checkpoint is written at intervals, so a run killed at any moment
+time, the fields phi and sigma (at all or selected times) and the values of its observers
+(:mod:`gelphase.observers`): the built-in diagnostics (free energy, mass, droplet
+statistics, step size, steps) and any user observers. Output is streamed to disk as it is
+produced (:mod:`gelphase.io`) and a checkpoint (the output index reached and the
+integrator's own checkpoint state) is written at intervals, so a run killed at any moment
 resumes (:meth:`Simulation.resume`) and yields the same output as an uninterrupted run.
 """
 
@@ -16,7 +18,7 @@ import math
 import os
 import tempfile
 import time as _time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -27,8 +29,9 @@ from numpy.typing import ArrayLike, NDArray
 from . import __version__, analysis
 from .discretisation import Discretisation
 from .grid import PeriodicGrid
-from .integrators import IntegrationError, get_integrator
+from .integrators import IntegrationError, Integrator, get_integrator
 from .io import RunDirectory, assemble, open_run
+from .observers import ObservedState, Observer, ObserverError, ObserverSet, validate_observers
 from .parameters import ParameterError, Parameters
 
 __all__ = ["simulate", "Simulation", "SimulationError", "default_output_times", "initial_profile"]
@@ -42,19 +45,28 @@ class SimulationError(RuntimeError):
     t, h : float
         Time reached and step size at failure.
     reason : str
-        Why the integrator stopped.
+        Why the integrator stopped, or which observer failed and why.
     output : pathlib.Path or None
         The netCDF file holding everything computed up to the failure (valid and readable).
     dataset : xarray.Dataset or None
         The same data, loaded.
+    observer : str or None
+        The name of the observer that failed (None: the integrator failed).
     """
 
     def __init__(self, t: float, h: float, reason: str, output: Path | None = None,
-                 dataset: xr.Dataset | None = None):
+                 dataset: xr.Dataset | None = None, observer: str | None = None):
         self.t, self.h, self.reason = float(t), float(h), reason
         self.output = output
         self.dataset = dataset
-        where = f"; output up to t = {t:.6g} kept in {output}" if output is not None else ""
+        self.observer = observer
+        where = ""
+        if output is not None:
+            reached = t
+            if dataset is not None and "time" in dataset.dims:
+                reached = float(dataset.time.values[-1]) if dataset.sizes["time"] else math.nan
+            where = (f"; output up to t = {reached:.6g} kept in {output}" if math.isfinite(reached)
+                     else f"; no output time was reached ({output})")
         super().__init__(
             f"simulation failed at t = {t:.6g} (step size h = {h:.3g}): {reason}{where}"
         )
@@ -143,6 +155,9 @@ class Simulation:
         Show a progress bar (None: only when attached to a terminal).
     threshold : float, optional
         Droplet threshold for the online analysis (default phi_mean).
+    observers : sequence of Observer, optional
+        User observers (:class:`gelphase.observers.Observer`), evaluated at the output times
+        after the built-in diagnostics and stored with them (see :mod:`gelphase.observers`).
     """
 
     def __init__(
@@ -165,9 +180,11 @@ class Simulation:
         checkpoint_interval: float = 60.0,
         progress: bool | None = None,
         threshold: float | None = None,
+        observers: Sequence[Observer] | None = None,
     ) -> None:
         if not isinstance(params, Parameters):
             raise ParameterError(f"params = {params!r} is not a gelphase.Parameters object")
+        self.observers = validate_observers(observers)
         self.params = params
         self.grid = PeriodicGrid(L, dx)
         self.times = self._validate_times(times, t_end)
@@ -263,8 +280,12 @@ class Simulation:
 
     # ------------------------------------------------------------------ config
     def config(self) -> dict[str, Any]:
-        """Everything needed to rebuild this run (JSON-serialisable)."""
-        return {
+        """Everything needed to rebuild this run (JSON-serialisable).
+
+        User observers are recorded by name and interval only (``"observers"``, present when
+        there are any): their functions must be given again to resume the run.
+        """
+        config = {
             "parameters": self.params.to_dict(),
             "grid": {"L": self.grid.L, "dx": self.grid.dx},
             "times": self.times.tolist(),
@@ -280,10 +301,15 @@ class Simulation:
             "threshold": self.threshold,
             "version": __version__,
         }
+        if self.observers:
+            config["observers"] = ObserverSet(self.observers).describe()
+        return config
 
     @classmethod
     def from_config(cls, config: dict[str, Any], output: str | os.PathLike | None = None,
-                    progress: bool | None = None) -> "Simulation":
+                    progress: bool | None = None,
+                    observers: Sequence[Observer] | None = None) -> "Simulation":
+        """Rebuild a run from :meth:`config` output (with its user observers, if any)."""
         times = np.asarray(config["times"], dtype=float)
         mask = np.asarray(config["field_mask"], dtype=bool)
         return cls(
@@ -303,23 +329,26 @@ class Simulation:
             checkpoint_interval=config["checkpoint_interval"],
             progress=progress,
             threshold=config["threshold"],
+            observers=observers,
         )
 
     @classmethod
-    def resume(cls, output: str | os.PathLike, progress: bool | None = None) -> xr.Dataset:
+    def resume(cls, output: str | os.PathLike, progress: bool | None = None,
+               observers: Sequence[Observer] | None = None) -> xr.Dataset:
         """Continue an interrupted run writing to ``output``; returns its dataset.
 
         With the ``bdf`` integrator the continuation is bit-identical to an uninterrupted
         run (the full integrator state, including the Jacobian, is checkpointed). With
         ``ida`` the integrator is restarted from the checkpointed state, so the output
-        agrees with an uninterrupted run within the tolerances.
+        agrees with an uninterrupted run within the tolerances. A run started with user
+        observers needs the same ``observers`` (names and intervals are checked).
         """
         run = RunDirectory(output)
         if not run.exists():
             if Path(output).exists():
                 return open_run(output)  # already finished
             raise FileNotFoundError(f"no interrupted run to resume at {output} (no {run.path})")
-        sim = cls.from_config(run.config(), output=output, progress=progress)
+        sim = cls.from_config(run.config(), output=output, progress=progress, observers=observers)
         return sim.run(resume=True)
 
     # ------------------------------------------------------------------ running
@@ -346,69 +375,68 @@ class Simulation:
         attrs.update({f"stats_{k}": v for k, v in stats.items()})
         return attrs
 
-    def _diagnostics(self, y: NDArray, integ) -> tuple[dict[str, NDArray], dict[str, float]]:
-        disc = self.disc
-        phi = y[:: disc.n_fields].copy()
-        sigma = disc.stress(y)
-        count = int(analysis.droplet_count(phi, self.threshold))
-        scalars = {
-            "free_energy": disc.free_energy(phi),
-            "mass": disc.total_mass(phi),
-            "droplet_count": float(count),
-            "mean_droplet_size": float(analysis.mean_droplet_size(phi, self.grid.dx, self.threshold)),
-            "pattern_length": float(analysis.pattern_length(count, self.grid.L)),
-            "peak_wavelength": float(analysis.peak_wavelength(phi, self.grid.dx)),
-            "step_size": float(integ.step_size),
-            "steps": float(integ.stats.steps),
-        }
-        return {"phi": phi, "sigma": sigma}, scalars
+    def _integrator_options(self) -> dict[str, Any]:
+        return dict(rtol=self.rtol, atol=self.atol, check=_phi_range_check(self.disc.n_fields),
+                    **self.solver_options)
 
-    def _checkpoint(self, run: RunDirectory, next_index: int, integ, y: NDArray) -> None:
-        state: dict[str, Any] = {"next_index": np.int64(next_index)}
-        if integ.exact_restart:
-            for key, value in integ.get_state().items():
-                if key == "stats":
-                    for sk, sv in value.items():
-                        state[f"stats_{sk}"] = np.float64(sv)
-                else:
-                    state[f"integrator_{key}"] = np.asarray(value)
-        else:
-            state["restart_t"] = np.float64(self.times[next_index - 1])
-            state["restart_y"] = y
-            for sk, sv in integ.stats.as_dict().items():
-                state[f"stats_{sk}"] = np.float64(sv)
+    def _make_integrator(self, t0: float, y0: NDArray) -> Integrator:
+        return self.integrator_class(self.disc, t0, y0, **self._integrator_options())
+
+    def _checkpoint(self, run: RunDirectory, next_index: int, integ: Integrator) -> None:
+        state: dict[str, Any] = {"next_index": np.int64(next_index), "integrator": np.str_(integ.name)}
+        for key, value in integ.checkpoint_state().items():
+            state[f"integrator_{key}"] = np.asarray(value)
         run.write_checkpoint(state)
 
-    def _make_integrator(self, t0: float, y0: NDArray):
-        return self.integrator_class(
-            self.disc, t0, y0, rtol=self.rtol, atol=self.atol,
-            check=_phi_range_check(self.disc.n_fields), **self.solver_options,
-        )
+    def _restore(self, checkpoint: Mapping[str, Any]) -> Integrator:
+        name = str(checkpoint["integrator"]) if "integrator" in checkpoint else None
+        if name != self.integrator_class.name:
+            raise ValueError(
+                f"the checkpoint in {self.output} holds no state of the {self.solver!r} integrator "
+                f"({'another gelphase version' if name is None else repr(name)}): start the run afresh"
+            )
+        state = {k[11:]: v for k, v in checkpoint.items() if k.startswith("integrator_")}
+        return self.integrator_class.restore(self.disc, state, **self._integrator_options())
 
-    def _restore(self, checkpoint: dict[str, Any]):
-        stats = {k[6:]: float(v) for k, v in checkpoint.items() if k.startswith("stats_")}
-        if "integrator_D" in checkpoint:
-            state = {k[11:]: v for k, v in checkpoint.items() if k.startswith("integrator_")}
-            state = {k: (v.item() if v.ndim == 0 else v) for k, v in state.items()}
-            state["stats"] = stats
-            integ = self._make_integrator(float(state["t"]), state["D"][0])
-            integ.set_state(state)
-        else:
-            integ = self._make_integrator(float(checkpoint["restart_t"]), checkpoint["restart_y"])
-            for key, value in stats.items():
-                setattr(integ.stats, key, type(getattr(integ.stats, key))(value))
-        return integ
+    def _check_resumable(self, run: RunDirectory) -> None:
+        """A resumed run must have the observers it was started with."""
+        recorded = run.config().get("observers", [])
+        given = self.config().get("observers", [])
+        if recorded != given:
+            def names(items: list[dict[str, Any]]) -> str:
+                return ", ".join(f"{o['name']} (interval {o['interval']})" for o in items) or "none"
+
+            raise ParameterError(
+                f"observers = [{names(given)}] do not match the run at {run.output}, started with "
+                f"observers [{names(recorded)}]: resume with the same observers "
+                "(Simulation.resume(output, observers=...))"
+            )
+
+    def _fail(self, run: RunDirectory, integ: Integrator, tmpdir: Any, t: float, h: float,
+              reason: str, message: str, observers: ObserverSet, observer: str | None = None) -> SimulationError:
+        """Assemble the output computed so far and return the error to raise."""
+        path = assemble(run, self.grid.x, self._attrs("failed", integ.stats.as_dict(), message),
+                        variables=observers.variables())
+        ds = open_run(path)
+        run.remove()
+        if tmpdir is not None:
+            tmpdir.cleanup()
+        return SimulationError(t, h, reason, None if tmpdir else path, ds, observer=observer)
 
     def run(self, resume: bool = False) -> xr.Dataset:
         """Run (or, with ``resume=True``, continue) the simulation; returns the dataset.
 
+        At every output time the observers due there (built-in diagnostics, user observers,
+        progress bar) see an :class:`~gelphase.observers.ObservedState`; their values and the
+        fields are written as one record, and at intervals the integrator is checkpointed.
+
         Raises
         ------
         SimulationError
-            When the integrator cannot continue; the output up to then is kept.
+            When the integrator cannot continue, or an observer raises (or returns a value
+            that is not real or changes shape): the output up to then is kept, and the error
+            names the observer and the output time.
         """
-        from tqdm import tqdm
-
         tmpdir = None
         output = self.output
         if output is None:
@@ -416,48 +444,47 @@ class Simulation:
             output = Path(tmpdir.name) / "run.nc"
         run = RunDirectory(output)
         checkpoint = run.read_checkpoint() if (resume and run.exists()) else None
+        observers = ObserverSet(self.observers, self.progress)
         if checkpoint is None:
             run.create(self.config())
             start = 0
             y = self.disc.consistent_state(self.initial)
             integ = self._make_integrator(0.0, y)
         else:
+            self._check_resumable(run)
             start = int(checkpoint["next_index"])
             run.drop_rows_from(start)
             integ = self._restore(checkpoint)
+            for obs in self.observers:  # the shape of values recorded before the kill
+                earlier = [i for i in run.rows() if i < start and obs.observes_at(i)]
+                if earlier:
+                    observers.expect_shape(obs.name, run.read_row(earlier[-1])[obs.name].shape)
 
-        log_span = math.log10(self.t_end + 1.0)
-        bar = tqdm(
-            total=100, unit="%", desc="simulate", leave=False,
-            disable=True if self.progress is False else (None if self.progress is None else False),
-            bar_format="{desc} {percentage:3.0f}% (log time)|{bar}| [{elapsed}<{remaining}]",
-        )
         last_checkpoint = _time.perf_counter()
+        observers.start(self.times, start)
         try:
             for k in range(start, self.times.size):
                 t = float(self.times[k])
                 y = integ.y.copy() if t == 0.0 else integ.advance(t)
-                fields, scalars = self._diagnostics(y, integ)
-                run.write_row(k, t, fields if self.field_mask[k] else None, scalars)
-                bar.set_description_str(
-                    f"simulate t={t:.3g} h={integ.step_size:.2g} droplets={int(scalars['droplet_count'])}",
-                    refresh=False,
-                )
-                bar.update(round(100 * math.log10(t + 1.0) / log_span, 1) - bar.n)
+                state = ObservedState(t, k, y, self.disc, threshold=self.threshold,
+                                      step_size=integ.step_size, stats=integ.stats)
+                values = observers.observe(state)
+                fields = {"phi": state.phi, "sigma": state.sigma} if self.field_mask[k] else None
+                run.write_row(k, t, fields, values)
                 now = _time.perf_counter()
                 if k == self.times.size - 1 or now - last_checkpoint >= self.checkpoint_interval:
-                    self._checkpoint(run, k + 1, integ, y)
+                    self._checkpoint(run, k + 1, integ)
                     last_checkpoint = now
         except IntegrationError as exc:
-            bar.close()
-            path = assemble(run, self.grid.x, self._attrs("failed", integ.stats.as_dict(), str(exc)))
-            ds = open_run(path)
-            run.remove()
-            if tmpdir is not None:
-                tmpdir.cleanup()
-            raise SimulationError(exc.t, exc.h, exc.reason, None if tmpdir else path, ds) from exc
-        bar.close()
-        path = assemble(run, self.grid.x, self._attrs("complete", integ.stats.as_dict()))
+            raise self._fail(run, integ, tmpdir, exc.t, exc.h, exc.reason, str(exc), observers) from exc
+        except ObserverError as exc:
+            cause = exc if exc.__cause__ is None else exc.__cause__
+            raise self._fail(run, integ, tmpdir, exc.t, integ.step_size, str(exc), str(exc),
+                             observers, observer=exc.observer) from cause
+        finally:
+            observers.finish()
+        path = assemble(run, self.grid.x, self._attrs("complete", integ.stats.as_dict()),
+                        variables=observers.variables())
         run.remove()
         ds = open_run(path)
         if tmpdir is not None:
@@ -475,7 +502,7 @@ def simulate(params: Parameters, *, L: float, dx: float = 0.5, t_end: float | No
     energy, the total mass and droplet statistics per output time, and the parameters,
     seed, package version and solver statistics as attributes. Further keyword options are
     those of :class:`Simulation` (``output``, ``field_times``, ``solver_options``,
-    ``checkpoint_interval``, ``progress``, ``threshold``).
+    ``checkpoint_interval``, ``progress``, ``threshold``, ``observers``).
 
     Examples
     --------

@@ -37,6 +37,9 @@ def summary(ds: xr.Dataset, path: str = "") -> str:
             for k in a if k.startswith("stats_")
         ),
     ]
+    from ..observers import summary_lines
+
+    lines.extend(summary_lines(ds))  # user observers
     if a.get("error"):
         lines.append(f"error: {a['error']}")
     return "\n".join(lines)

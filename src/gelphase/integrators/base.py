@@ -1,4 +1,4 @@
-"""The contract every time integrator of gelphase fulfils.
+"""The contract every time integrator of gelphase fulfils, and the registry of integrators.
 
 An integrator advances the semi-explicit index-1 DAE ``M y' = f(y)`` of a
 :class:`~gelphase.discretisation.Discretisation` (residual ``f``, analytic cyclic
@@ -7,25 +7,61 @@ It is asked for the state at increasing output times with :meth:`Integrator.adva
 gets there (step sizes, interpolation) is its own business. Every integrator counts its work
 in :class:`IntegratorStats` and reports failure as :class:`IntegrationError` with the time
 reached, the step size and the reason.
+
+Registry
+--------
+Every concrete subclass that sets its own class attribute ``name`` registers itself under
+that name when its class body is executed (:meth:`Integrator.__init_subclass__`, in the style
+of py-pde's solvers); :func:`registered_integrators` lists the names and
+:func:`get_integrator` returns the class. Adding an integrator is one module defining the
+subclass plus its import in :mod:`gelphase.integrators` (the import executes the class body).
+A subclass that does not set ``name`` itself (a variant of a registered integrator) is not
+registered; a second class claiming a registered name is an error.
+
+Checkpoints
+-----------
+:meth:`Integrator.checkpoint_state` returns a flat ``{key: array or scalar}`` dictionary that
+can be stored in an ``.npz`` file without pickling, and the class method
+:meth:`Integrator.restore` builds an integrator that continues from it. The default restarts
+the integrator at the checkpointed ``(t, y)`` with its work counters carried over (agreement
+with an uninterrupted run within the tolerances); an integrator that can do better (gelphase's
+BDF: bit-identical continuation) overrides both and sets :attr:`Integrator.exact_restart`.
+Nothing outside an integrator reads the contents of its checkpoint state.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import inspect
+import re
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..discretisation import Discretisation
 
-__all__ = ["Integrator", "IntegratorStats", "IntegrationError", "StateCheck"]
+__all__ = [
+    "Integrator",
+    "IntegratorStats",
+    "IntegrationError",
+    "StateCheck",
+    "CheckpointState",
+    "get_integrator",
+    "registered_integrators",
+]
 
 #: callback ``check(y) -> None | str``: a message when the state is unphysical
 StateCheck = Callable[[NDArray[np.float64]], "str | None"]
+
+#: what :meth:`Integrator.checkpoint_state` returns: flat keys -> arrays or scalars
+CheckpointState = dict[str, Any]
+
+_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+_I = TypeVar("_I", bound="Integrator")
 
 
 class IntegrationError(RuntimeError):
@@ -65,6 +101,15 @@ class IntegratorStats:
     def as_dict(self) -> dict[str, float]:
         return dataclasses.asdict(self)
 
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> IntegratorStats:
+        """Counters from :meth:`as_dict` output (0-d arrays accepted, unknown keys ignored)."""
+        stats = cls()
+        for f in dataclasses.fields(cls):
+            if f.name in values:
+                setattr(stats, f.name, type(getattr(stats, f.name))(values[f.name]))
+        return stats
+
 
 class Integrator(ABC):
     """Abstract time integrator for ``M y' = f(y)``.
@@ -87,9 +132,48 @@ class Integrator(ABC):
     check : callable, optional
         ``check(y)`` returns ``None`` for an admissible state or a message; steps that
         produce an inadmissible state are rejected and retried with a smaller step.
+
+    Notes
+    -----
+    A subclass implements :attr:`step_size` and :meth:`advance`, sets the class attribute
+    :attr:`name` (which registers it) and, if it can continue bit-identically from a
+    checkpoint, overrides :meth:`checkpoint_state` and :meth:`restore` and sets
+    :attr:`exact_restart`.
     """
 
-    name: ClassVar[str] = "abstract"
+    #: the name the integrator is selected by (``solver = "..."``); set by every concrete class
+    name: ClassVar[str] = ""
+    #: True when :meth:`checkpoint_state` and :meth:`restore` continue bit-identically
+    exact_restart: ClassVar[bool] = False
+    _registry: ClassVar[dict[str, type[Integrator]]] = {}
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """Register a concrete subclass under the ``name`` it sets in its class body."""
+        super().__init_subclass__(**kwargs)
+        name = cls.__dict__.get("name")
+        if name is None or inspect.isabstract(cls):
+            return  # an abstract intermediate class, or a variant of a registered integrator
+        if not (isinstance(name, str) and _NAME.match(name)):
+            raise TypeError(
+                f"{cls.__qualname__}.name = {name!r} is not a valid integrator name: use "
+                "lower-case letters, digits and underscores, starting with a letter"
+            )
+        registry = Integrator._registry
+        other = registry.get(name)
+        if other is not None and (other.__module__, other.__qualname__) != (cls.__module__, cls.__qualname__):
+            raise TypeError(
+                f"integrator name {name!r} of {cls.__module__}.{cls.__qualname__} is already "
+                f"registered by {other.__module__}.{other.__qualname__}"
+            )
+        registry[name] = cls  # the same class body executed again (a reload) replaces it
+
+    @classmethod
+    def ensure_available(cls) -> None:
+        """Raise :class:`ImportError` (saying what to install) if an optional dependency is missing.
+
+        :func:`get_integrator` calls it, so that a run fails before any work. The default has
+        nothing to check.
+        """
 
     def __init__(
         self,
@@ -123,15 +207,72 @@ class Integrator(ABC):
         """Integrate up to ``t_out`` (>= current output time) and return the state there."""
 
     # checkpointing --------------------------------------------------------------
-    def get_state(self) -> dict[str, Any]:
-        """Everything needed to continue the integration exactly (arrays and scalars)."""
-        raise NotImplementedError(f"integrator {self.name!r} cannot be checkpointed exactly")
+    def checkpoint_state(self) -> CheckpointState:
+        """Everything :meth:`restore` needs to continue from the current time :attr:`t`.
 
-    def set_state(self, state: dict[str, Any]) -> None:
-        """Restore a state produced by :meth:`get_state`."""
-        raise NotImplementedError(f"integrator {self.name!r} cannot be checkpointed exactly")
+        A flat dictionary of arrays and scalars, storable with :func:`numpy.savez` without
+        pickling. The default holds the restart data: ``t``, ``y`` and the work counters as
+        ``stats_<counter>``.
+        """
+        state: CheckpointState = {"t": float(self.t), "y": np.array(self.y, dtype=float)}
+        state.update(self._stats_state())
+        return state
 
-    @property
-    def exact_restart(self) -> bool:
-        """True when get_state/set_state give bit-identical continuation."""
-        return False
+    @classmethod
+    def restore(cls: type[_I], disc: Discretisation, state: Mapping[str, Any], **options: Any) -> _I:
+        """An integrator continuing from ``state``, the output of :meth:`checkpoint_state`.
+
+        Parameters
+        ----------
+        disc : Discretisation
+            The semi-discrete model of the run that wrote the checkpoint.
+        state : mapping
+            The checkpoint state; values may be Python scalars or the 0-d arrays an ``.npz``
+            file gives back.
+        **options
+            Keyword arguments of the constructor (tolerances, ``check``, integrator options),
+            as for the run that wrote the checkpoint.
+
+        Notes
+        -----
+        The default restarts the integrator at the checkpointed ``(t, y)`` and carries the
+        work counters over.
+        """
+        integ = cls(disc, float(state["t"]), np.asarray(state["y"], dtype=float), **options)
+        integ.stats = cls._stats_from_state(state)
+        return integ
+
+    def _stats_state(self) -> CheckpointState:
+        """The work counters as checkpoint entries ``stats_<counter>``."""
+        return {f"stats_{k}": v for k, v in self.stats.as_dict().items()}
+
+    @staticmethod
+    def _stats_from_state(state: Mapping[str, Any]) -> IntegratorStats:
+        """The work counters stored by :meth:`_stats_state`."""
+        return IntegratorStats.from_dict({k[6:]: v for k, v in state.items() if k.startswith("stats_")})
+
+
+def registered_integrators() -> tuple[str, ...]:
+    """Names of the registered integrators, sorted."""
+    return tuple(sorted(Integrator._registry))
+
+
+def get_integrator(name: str) -> type[Integrator]:
+    """The integrator class registered under ``name``.
+
+    Raises
+    ------
+    ParameterError
+        If no integrator is registered under ``name``; the message lists the registered names.
+    ImportError
+        If the integrator needs an optional dependency that is not installed.
+    """
+    from ..parameters import ParameterError
+
+    cls = Integrator._registry.get(name) if isinstance(name, str) else None
+    if cls is None:
+        raise ParameterError(
+            f"solver = {name!r} is not a known integrator: choose one of {registered_integrators()}"
+        )
+    cls.ensure_available()
+    return cls

@@ -20,12 +20,14 @@ What makes it fast on the gel problem:
 
 Output at requested times is interpolated from the BDF polynomial, so the sequence of steps
 does not depend on the output times, and a checkpoint taken between steps
-(:meth:`BDFIntegrator.get_state`) continues bit-identically.
+(:meth:`BDFIntegrator.checkpoint_state`, :meth:`BDFIntegrator.restore`) continues
+bit-identically.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import numba
@@ -479,12 +481,16 @@ class BDFIntegrator(Integrator):
         return self._interpolate(t_out)
 
     # ------------------------------------------------------------------ checkpoints
-    @property
-    def exact_restart(self) -> bool:
-        return True
+    exact_restart: ClassVar[bool] = True
 
-    def get_state(self) -> dict[str, Any]:
-        return {
+    def checkpoint_state(self) -> dict[str, Any]:
+        """The complete integrator state between two steps (continues bit-identically).
+
+        Time, step size, order, the difference array ``D`` (``D[0]`` is the state), the
+        Jacobian, the coefficient of its factorisation (NaN: none), the Newton convergence rate
+        carried between steps and the work counters (``stats_<counter>``).
+        """
+        state: dict[str, Any] = {
             "t": self.t,
             "h": self.h,
             "order": self.order,
@@ -495,26 +501,34 @@ class BDFIntegrator(Integrator):
             "jac_age": self.jac_age,
             "c_lu": self.c_lu if self.lu is not None else np.nan,
             "newton_rate": self._rate,
-            "stats": self.stats.as_dict(),
         }
+        state.update(self._stats_state())
+        return state
 
-    def set_state(self, state: dict[str, Any]) -> None:
-        self.t = float(state["t"])
-        self.h = float(state["h"])
-        self.order = int(state["order"])
-        self.n_equal_steps = int(state["n_equal_steps"])
-        self.D = np.array(state["D"], dtype=float)
-        self.y = self.D[0].copy()
-        self.jac = np.array(state["jac"], dtype=float)
-        self.jac_current = bool(state["jac_current"])
-        self.jac_age = int(state["jac_age"])
+    @classmethod
+    def restore(cls, disc: Discretisation, state: Mapping[str, Any], **options: Any) -> BDFIntegrator:
+        """A BDF integrator continuing bit-identically from :meth:`checkpoint_state` output.
+
+        The Newton matrix is refactorised with the checkpointed Jacobian and coefficient, so
+        every later step is the step an uninterrupted integration takes.
+        """
+        D = np.array(state["D"], dtype=float)
+        integ = cls(disc, float(state["t"]), D[0], **options)
+        integ.t = float(state["t"])
+        integ.h = float(state["h"])
+        integ.order = int(state["order"])
+        integ.n_equal_steps = int(state["n_equal_steps"])
+        integ.D = D
+        integ.y = D[0].copy()
+        integ.jac = np.array(state["jac"], dtype=float)
+        integ.jac_current = bool(state["jac_current"])
+        integ.jac_age = int(state["jac_age"])
         c_lu = float(state["c_lu"])
-        stats = dict(state["stats"])
         if np.isfinite(c_lu):
-            self._factor(c_lu)
+            integ._factor(c_lu)
         else:
-            self.lu = None
-            self.c_lu = np.nan
-        self._rate = float(state["newton_rate"])
-        for key, value in stats.items():
-            setattr(self.stats, key, type(getattr(self.stats, key))(value))
+            integ.lu = None
+            integ.c_lu = np.nan
+        integ._rate = float(state["newton_rate"])
+        integ.stats = cls._stats_from_state(state)
+        return integ

@@ -44,44 +44,48 @@ callback returns NaN, and the exception is raised again once IDA has returned.
 
 Counters
 --------
-scikit-sundae exposes only the residual and Jacobian counts of IDA. On CPython/Linux with a
-scikit-sundae release whose solver object has been verified (1.2.x), the integrator reads
-the IDA memory pointer of the scikit-sundae solver (checked against the context it must
-contain) and calls the SUNDIALS library that scikit-sundae loaded for the remaining counters
-(steps, error test and nonlinear failures, Newton iterations, linear setups), the step size,
-``IDASetSuppressAlg``, ``IDASetConstraints`` and an error handler that keeps IDA's messages.
-Elsewhere it counts steps, residual and Jacobian calls itself (Newton iterations = residual
-calls, factorisations = Jacobians, failed steps = step attempts - accepted steps), leaves the
+scikit-sundae exposes only the residual and Jacobian counts of IDA. Where the IDA memory of
+scikit-sundae's solver can be reached (scikit-sundae 1.2 on CPython/Linux, see
+:mod:`gelphase.integrators._sundae_internals`, which holds every access to scikit-sundae and
+SUNDIALS beyond scikit-sundae's Python API), the remaining counters (steps, error test and
+nonlinear failures, Newton iterations, linear setups), the step size, ``IDASetSuppressAlg``,
+``IDASetConstraints`` and IDA's error messages come from IDA itself. Elsewhere the integrator
+counts steps, residual and Jacobian calls itself (Newton iterations = residual calls,
+factorisations = Jacobians, failed steps = step attempts - accepted steps), leaves the
 error-test and Newton failure counters at zero, keeps the algebraic fields in the error test
 and sets the ``phi > 0`` constraint only for ``ell = 0`` (scikit-sundae 1.2 leaves the
 constraint entries it is not given uninitialised, so a constraint on phi alone cannot be
 passed through it when there are algebraic fields).
+
+scikit-sundae is an optional dependency: this module imports without it (so the integrator is
+always registered), and :meth:`IDAIntegrator.ensure_available` or constructing the integrator
+raises an :class:`ImportError` that says what to install.
+
+Checkpoints
+-----------
+IDA's internal history cannot be saved, so the integrator uses the default of the contract
+(:meth:`~gelphase.integrators.base.Integrator.checkpoint_state`): a resumed run restarts IDA at
+the checkpointed ``(t, y)`` at order 1, with the work counters carried over.
 """
 
 from __future__ import annotations
 
-import ctypes
 import math
-import sys
 import time
 import warnings
-from typing import Any, ClassVar
+from collections.abc import Mapping
+from types import ModuleType
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-try:
-    import sksundae
-    from sksundae.ida import IDA as _SksundaeIDA
-except ImportError as exc:  # pragma: no cover - depends on the installation
-    raise ImportError(
-        "the SUNDIALS IDA integrator ('ida') needs scikit-sundae: install the 'sundials' "
-        "extra: pip install gelphase[sundials]"
-    ) from exc
-
 from ..discretisation import BLOCK_HALF_BANDWIDTH, Discretisation
 from .base import IntegrationError, Integrator, IntegratorStats, StateCheck
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ._sundae_internals import IDAMemory, SksundaeIDA
 
 __all__ = ["IDAIntegrator", "jacobian_pattern"]
 
@@ -89,6 +93,13 @@ __all__ = ["IDAIntegrator", "jacobian_pattern"]
 _IDA_SUCCESS, _IDA_TSTOP_RETURN = 0, 1
 #: accepted steps shorter than this times |t| end the integration (step size underflow)
 _UNDERFLOW = 16.0 * np.finfo(float).eps
+
+
+def _sundae() -> ModuleType:
+    """:mod:`gelphase.integrators._sundae_internals` (imports scikit-sundae on first use)."""
+    from . import _sundae_internals
+
+    return _sundae_internals
 
 
 # --------------------------------------------------------------------------- sparsity
@@ -165,189 +176,6 @@ class _CSCGather:
         out[self.mass_diagonal] += cj
 
 
-# --------------------------------------------------------------------------- IDA memory
-class _IDAMemory:
-    """Direct calls into the IDA memory of a scikit-sundae solver (counters and options).
-
-    scikit-sundae keeps the ``IDAMem`` pointer and the ``SUNContext`` as the first two C
-    attributes of its solver object. Access is attempted only for a verified scikit-sundae
-    release on CPython/Linux, only through the SUNDIALS library mapped into this process,
-    and only after checking that the first field of the IDA memory is that context.
-    """
-
-    #: scikit-sundae releases whose object layout has been verified
-    VERIFIED_RELEASES: ClassVar[tuple[str, ...]] = ("1.2",)
-    _libs: ClassVar[tuple[Any, Any, Any] | None | bool] = None  # False: not found
-    _handler_type = ctypes.CFUNCTYPE(
-        None,
-        ctypes.c_int,
-        ctypes.c_char_p,
-        ctypes.c_char_p,
-        ctypes.c_char_p,
-        ctypes.c_int,
-        ctypes.c_void_p,
-        ctypes.c_void_p,
-    )
-
-    def __init__(self, mem: int, ctx: int, ida: Any, core: Any, nvec: Any):
-        self.mem = ctypes.c_void_p(mem)
-        self.ctx = ctypes.c_void_p(ctx)
-        self._ida = ida
-        self._core = core
-        self._nvec = nvec
-        self.messages: list[str] = []
-        self._handler = None
-
-    # ------------------------------------------------------------- discovery
-    @classmethod
-    def _load_libraries(cls) -> tuple[Any, Any, Any] | None:
-        if cls._libs is not None:
-            return cls._libs or None
-        cls._libs = False
-        try:
-            from sksundae._cy_common import config
-        except ImportError:
-            return None
-        index = {"int": ctypes.c_int, "int32_t": ctypes.c_int32, "long int": ctypes.c_long,
-                 "int64_t": ctypes.c_int64}.get(str(config.get("SUNDIALS_INT_TYPE")))
-        if index is None or config.get("SUNDIALS_FLOAT_TYPE") != "double":
-            return None
-        keys = ("libsundials_ida", "libsundials_core", "libsundials_nvecserial")
-        paths: dict[str, str] = {}
-        try:
-            with open("/proc/self/maps", encoding="utf-8") as maps:
-                for line in maps:
-                    fields = line.split()
-                    path = fields[-1] if len(fields) >= 6 else ""
-                    name = path.rsplit("/", 1)[-1]
-                    for key in keys:
-                        if name.startswith(key) and name[len(key) : len(key) + 1] in ("-", "."):
-                            paths.setdefault(key, path)
-        except OSError:
-            return None
-        if len(paths) != len(keys):
-            return None
-        ida, core, nvec = (ctypes.CDLL(paths[key]) for key in keys)
-        vp, pl, pd = ctypes.c_void_p, ctypes.POINTER(ctypes.c_long), ctypes.POINTER(ctypes.c_double)
-        for name in (
-            "IDAGetNumSteps",
-            "IDAGetNumResEvals",
-            "IDAGetNumLinSolvSetups",
-            "IDAGetNumErrTestFails",
-            "IDAGetNumNonlinSolvIters",
-            "IDAGetNumNonlinSolvConvFails",
-            "IDAGetNumStepSolveFails",
-            "IDAGetNumJacEvals",
-            "IDAGetNumConstraintFails",
-        ):
-            getattr(ida, name).argtypes = [vp, pl]
-            getattr(ida, name).restype = ctypes.c_int
-        for name in ("IDAGetLastStep", "IDAGetCurrentStep", "IDAGetCurrentTime"):
-            getattr(ida, name).argtypes = [vp, pd]
-            getattr(ida, name).restype = ctypes.c_int
-        ida.IDASetSuppressAlg.argtypes = [vp, ctypes.c_int]
-        ida.IDASetSuppressAlg.restype = ctypes.c_int
-        ida.IDASetConstraints.argtypes = [vp, vp]
-        ida.IDASetConstraints.restype = ctypes.c_int
-        nvec.N_VNew_Serial.argtypes = [index, vp]
-        nvec.N_VNew_Serial.restype = vp
-        core.N_VGetArrayPointer.argtypes = [vp]
-        core.N_VGetArrayPointer.restype = ctypes.POINTER(ctypes.c_double)
-        core.N_VDestroy.argtypes = [vp]
-        core.N_VDestroy.restype = None
-        core.SUNContext_ClearErrHandlers.argtypes = [vp]
-        core.SUNContext_ClearErrHandlers.restype = ctypes.c_int
-        core.SUNContext_PushErrHandler.argtypes = [vp, cls._handler_type, vp]
-        core.SUNContext_PushErrHandler.restype = ctypes.c_int
-        cls._libs = (ida, core, nvec)
-        return cls._libs
-
-    @classmethod
-    def attach(cls, solver: _SksundaeIDA) -> _IDAMemory | None:
-        """The IDA memory of an initialised scikit-sundae solver, or None if unreachable."""
-        release = ".".join(getattr(sksundae, "__version__", "").split(".")[:2])
-        if (
-            release not in cls.VERIFIED_RELEASES
-            or sys.implementation.name != "cpython"
-            or not sys.platform.startswith("linux")
-            or ctypes.sizeof(ctypes.c_void_p) != 8
-        ):
-            return None
-        inner = getattr(solver, "_IDA__IDA", None)
-        if inner is None or type(inner).__basicsize__ < 5 * 8:
-            return None
-        libs = cls._load_libraries()
-        if libs is None:
-            return None
-        # PyObject_HEAD (refcount, type), the Cython vtable, then ``mem`` and ``ctx``
-        base = id(inner) + 3 * 8
-        mem = ctypes.c_void_p.from_address(base).value
-        ctx = ctypes.c_void_p.from_address(base + 8).value
-        if not mem or not ctx or mem % 8 or ctx % 8:
-            return None
-        if ctypes.c_void_p.from_address(mem).value != ctx:  # IDAMemRec starts with its context
-            return None
-        return cls(mem, ctx, *libs)
-
-    # ------------------------------------------------------------- calls
-    def _long(self, name: str) -> int:
-        value = ctypes.c_long(0)
-        if getattr(self._ida, name)(self.mem, ctypes.byref(value)) < 0:
-            return 0
-        return int(value.value)
-
-    def _real(self, name: str) -> float:
-        value = ctypes.c_double(0.0)
-        if getattr(self._ida, name)(self.mem, ctypes.byref(value)) < 0:
-            return math.nan
-        return float(value.value)
-
-    def counters(self) -> dict[str, int]:
-        """IDA's cumulative counters since the last (re)initialisation."""
-        return {
-            "steps": self._long("IDAGetNumSteps"),
-            "residuals": self._long("IDAGetNumResEvals"),
-            "setups": self._long("IDAGetNumLinSolvSetups"),
-            "error_test_failures": self._long("IDAGetNumErrTestFails"),
-            "newton_iterations": self._long("IDAGetNumNonlinSolvIters"),
-            "newton_failures": self._long("IDAGetNumNonlinSolvConvFails"),
-            "step_solve_failures": self._long("IDAGetNumStepSolveFails"),
-            "jacobians": self._long("IDAGetNumJacEvals"),
-            "constraint_failures": self._long("IDAGetNumConstraintFails"),
-        }
-
-    def last_step(self) -> float:
-        return self._real("IDAGetLastStep")
-
-    def current_step(self) -> float:
-        return self._real("IDAGetCurrentStep")
-
-    def suppress_algebraic(self) -> bool:
-        return self._ida.IDASetSuppressAlg(self.mem, 1) == 0
-
-    def set_constraints(self, kinds: NDArray[np.float64]) -> bool:
-        """``IDASetConstraints`` with one entry per unknown (0: none, 2: > 0, ...)."""
-        vec = self._nvec.N_VNew_Serial(len(kinds), self.ctx)
-        if not vec:
-            return False
-        try:
-            np.ctypeslib.as_array(self._core.N_VGetArrayPointer(vec), (len(kinds),))[:] = kinds
-            return self._ida.IDASetConstraints(self.mem, vec) == 0  # IDA keeps a copy
-        finally:
-            self._core.N_VDestroy(vec)
-
-    def capture_errors(self) -> None:
-        """Replace scikit-sundae's printing error handler by one that stores the messages."""
-
-        def handler(line, func, file, msg, code, user_data, ctx):  # noqa: ARG001
-            text = (msg or b"").decode("utf-8", "replace").replace(", ,", ",").strip()
-            self.messages.append(f"{(func or b'').decode('utf-8', 'replace')}: {text}")
-
-        self._handler = self._handler_type(handler)  # keep the C callback alive
-        if self._core.SUNContext_ClearErrHandlers(self.ctx) == 0:
-            self._core.SUNContext_PushErrHandler(self.ctx, self._handler, None)
-
-
 # --------------------------------------------------------------------------- integrator
 class IDAIntegrator(Integrator):
     """SUNDIALS IDA (variable-order BDF, Newton with sparse direct solves) for ``M y' = f(y)``.
@@ -392,12 +220,14 @@ class IDAIntegrator(Integrator):
     ------
     ValueError
         If ``y0`` has the wrong size or its phi is not in (0, 1).
+    ImportError
+        If scikit-sundae is not installed.
 
     Notes
     -----
-    The integrator cannot be checkpointed exactly (:attr:`exact_restart` is False): resuming
-    restarts IDA from the saved state at order 1, which agrees with an uninterrupted run within
-    the tolerances but not bit for bit.
+    The integrator cannot be checkpointed exactly (:attr:`exact_restart` is False): a restored
+    integrator (:meth:`restore`) restarts IDA from the saved state at order 1, which agrees with
+    an uninterrupted run within the tolerances but not bit for bit.
 
     Examples
     --------
@@ -436,6 +266,7 @@ class IDAIntegrator(Integrator):
         max_check_failures: int = 10,
         stop_at_outputs: bool = False,
     ) -> None:
+        _sundae()  # scikit-sundae is needed: fail before any work without it
         super().__init__(
             disc, t0, y0, rtol=rtol, atol=atol, max_step=max_step, first_step=first_step,
             check=check,
@@ -472,8 +303,8 @@ class IDAIntegrator(Integrator):
         self._base = IntegratorStats()  # counters of finished IDA runs (before restarts)
         self._h_last = 0.0
         self._callback_error: BaseException | None = None
-        self._solver: _SksundaeIDA | None = None  # freed before the error handler of _native
-        self._native: _IDAMemory | None = None
+        self._solver: SksundaeIDA | None = None  # freed before the error handler of _native
+        self._native: IDAMemory | None = None
         #: last step accepted by IDA and check(): (t, y, yp); may lie beyond the output time
         self._accepted: tuple[float, NDArray, NDArray] = (self.t, self.y, self.yp)
         self._start(self.t, self.y, self.yp, first_step)
@@ -556,10 +387,7 @@ class IDAIntegrator(Integrator):
             self._solver = None
             self._native = None
         self._own = {"residuals": 0, "jacobians": 0, "steps": 0}
-        with warnings.catch_warnings():
-            # sparsity + jacfn: scikit-sundae warns that its own sparse DQ Jacobian is unused
-            warnings.filterwarnings("ignore", message=".*Custom sparse Jacobian approximation.*")
-            solver = _SksundaeIDA(self._residual, **self._options(first_step))
+        solver = _sundae().new_solver(self._residual, **self._options(first_step))
         self._callback_error = None
         try:
             result = solver.init_step(float(t), y, yp)
@@ -572,7 +400,7 @@ class IDAIntegrator(Integrator):
         self._solver = solver
         self._attempts = 0  # the calls of IDACalcIC are no step attempts
         self._attempt_time = math.nan
-        self._native = _IDAMemory.attach(solver)
+        self._native = _sundae().IDAMemory.attach(solver)
         if self._native is not None:
             self._native.capture_errors()
             constraints = np.zeros(self.disc.size)
@@ -633,6 +461,19 @@ class IDAIntegrator(Integrator):
         self.stats.wall_time = wall
 
     # ------------------------------------------------------------- public API
+    @classmethod
+    def ensure_available(cls) -> None:
+        """Raise :class:`ImportError` (what to install) if scikit-sundae is missing."""
+        _sundae()
+
+    @classmethod
+    def restore(cls, disc: Discretisation, state: Mapping[str, Any], **options: Any) -> IDAIntegrator:
+        """Restart IDA at the checkpointed ``(t, y)``; the work counters continue from the checkpoint."""
+        integ = super().restore(disc, state, **options)
+        integ._base = IntegratorStats.from_dict(integ.stats.as_dict())  # finished IDA runs
+        integ._update_stats()  # plus the counters of the restarted IDA (its IDACalcIC)
+        return integ
+
     @property
     def step_size(self) -> float:
         """Size of the last accepted step (the initial step before the first one)."""
