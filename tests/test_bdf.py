@@ -1,4 +1,7 @@
-"""gelphase's own BDF/NDF integrator: exact checkpoints, order and reuse, options."""
+"""gelphase's own BDF/NDF integrator: exact checkpoints, order and reuse, options.
+
+The contract every integrator fulfils is tested for bdf in ``test_integrators.py``.
+"""
 
 import numpy as np
 import pytest
@@ -53,17 +56,6 @@ def test_block_lu_and_superlu_give_the_same_solution(ell):
     b = BDFIntegrator(disc, 0.0, y0, linear_solver="splu").advance(1e3)
     # different round-off only: far below the tolerance
     assert np.max(np.abs(a - b)[:: disc.n_fields]) < 1e-7
-
-
-def test_interpolated_output_does_not_change_the_steps():
-    disc, y0 = _problem(ell=2.0, L=50.0)
-    coarse = BDFIntegrator(disc, 0.0, y0)
-    fine = BDFIntegrator(disc, 0.0, y0)
-    y_coarse = coarse.advance(1e3)
-    for t in np.linspace(10, 1e3, 40):
-        y_fine = fine.advance(t)
-    np.testing.assert_array_equal(y_coarse, y_fine)
-    assert coarse.stats.steps == fine.stats.steps
 
 
 def test_bad_options():

@@ -1,4 +1,5 @@
-"""Checkpoints: a run killed with SIGKILL and resumed gives the uninterrupted output."""
+"""Checkpoints: a run killed with SIGKILL and resumed gives the uninterrupted output
+(fields, built-in diagnostics and user observers)."""
 
 import os
 import signal
@@ -10,6 +11,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from gelphase import Simulation
 from gelphase.io import RunDirectory, open_run
 
 RUN_FILE = """
@@ -57,6 +59,39 @@ def _kill_after_rows(cmd, parts, rows, timeout=120):
     assert proc.returncode == -signal.SIGKILL
 
 
+# user observers, defined once for the killed process and for the test process that resumes
+OBSERVER_DEFS = """
+import numpy as np
+from gelphase.observers import Observer
+
+
+def observers():
+    return [
+        Observer("spread", lambda s: float(np.ptp(s.phi))),
+        Observer("quantiles", lambda s: np.quantile(s.phi, [0.1, 0.5, 0.9]), interval=3),
+        Observer("stress_range", lambda s: [s.sigma.min(), s.sigma.max()], interval=4),
+    ]
+"""
+
+OBSERVED_RUN = OBSERVER_DEFS + """
+import sys
+
+from gelphase import Parameters, simulate
+from gelphase.simulation import default_output_times
+
+simulate(Parameters(phi_mean=0.4, chi=3.0, G=0.01, K=0.01, ell=2.0), L=400.0, dx=0.5,
+         times=default_output_times(3e4, per_decade=20), seed=5, checkpoint_interval=0.0,
+         progress=False, observers=observers(), output=sys.argv[1])
+"""
+OBSERVED = ("spread", "quantiles", "time_quantiles", "stress_range", "time_stress_range")
+
+
+def _observers():
+    namespace: dict = {}
+    exec(OBSERVER_DEFS, namespace)
+    return namespace["observers"]()
+
+
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     d = tmp_path_factory.mktemp("reference")
@@ -82,6 +117,40 @@ def test_resume_after_sigkill_is_bit_identical(tmp_path, reference, rows):
     assert b.attrs["status"] == "complete"
     assert a.attrs["stats_steps"] == b.attrs["stats_steps"]
     assert not parts.exists()
+
+
+@pytest.fixture(scope="module")
+def observed_reference(tmp_path_factory):
+    d = tmp_path_factory.mktemp("observed")
+    script = d / "observed_run.py"
+    script.write_text(OBSERVED_RUN)
+    ref = d / "ref.nc"
+    subprocess.run([sys.executable, str(script), str(ref)], check=True)
+    return script, ref
+
+
+@pytest.mark.parametrize("rows", [5, 50])
+def test_observers_survive_sigkill_and_resume_bit_identically(tmp_path, reference, observed_reference, rows):
+    script, ref = observed_reference
+    out = tmp_path / "out.nc"
+    parts = RunDirectory(out).path
+    _kill_after_rows([sys.executable, str(script), str(out)], parts, rows)
+    assert not out.exists() and parts.exists()
+    assert RunDirectory(out).config()["observers"] == [
+        {"name": "spread", "interval": 1}, {"name": "quantiles", "interval": 3},
+        {"name": "stress_range", "interval": 4},
+    ]
+    resumed = Simulation.resume(out, observers=_observers())
+    a = open_run(ref)
+    for name in (*DATA, *OBSERVED):
+        np.testing.assert_array_equal(a[name].values, resumed[name].values, err_msg=name)
+    assert resumed.attrs["status"] == "complete" and not parts.exists()
+    np.testing.assert_array_equal(resumed.time_quantiles.values, resumed.time.values[::3])
+    np.testing.assert_array_equal(resumed.spread.values, np.ptp(resumed.phi.values, axis=1))
+    # the observers changed nothing else: the run without them (the CLI reference) agrees
+    plain = open_run(reference[1])
+    for name in DATA:
+        np.testing.assert_array_equal(plain[name].values, resumed[name].values, err_msg=name)
 
 
 def test_resume_of_a_finished_run_returns_it(tmp_path):

@@ -1,4 +1,8 @@
-"""Tests of the SUNDIALS IDA backend (gelphase.integrators.sundials)."""
+"""Tests of the SUNDIALS IDA backend (gelphase.integrators.sundials).
+
+The contract every integrator fulfils (growth rate, conservation, agreement with scipy,
+interpolated output, counters, checkpoints) is tested for IDA in ``test_integrators.py``.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +11,6 @@ import sys
 
 import numpy as np
 import pytest
-import scipy.integrate as si
 import scipy.sparse as sp
 
 pytest.importorskip("sksundae")
@@ -32,70 +35,6 @@ def noisy_state(disc: Discretisation, amplitude: float = 1e-3, seed: int = 1) ->
     phi = PHI_MEAN + amplitude * rng.standard_normal(disc.grid.N)
     phi += PHI_MEAN - phi.mean()
     return disc.consistent_state(phi)
-
-
-def test_registry_gives_ida():
-    assert get_integrator("ida") is IDAIntegrator
-    assert IDAIntegrator.name == "ida"
-
-
-# ----------------------------------------------------------------------- (a) growth rate
-@pytest.mark.parametrize("flux", ["A", "B"])
-@pytest.mark.parametrize("ell", [0.0, 2.0])
-def test_cosine_mode_grows_at_linear_rate(ell, flux):
-    disc = make_disc(ell=ell, flux=flux, L=64.0)
-    x = disc.grid.x
-    c = np.cos(2.0 * np.pi * 4 * x / disc.grid.L)
-    a0 = 1e-6
-    phi0 = PHI_MEAN + a0 * c
-    sigma = disc.phi_dot(phi0) @ c / (a0 * (c @ c))  # discrete linear growth rate
-    assert sigma > 0.0
-    t_end = 3.0 / sigma
-    ida = IDAIntegrator(disc, 0.0, disc.consistent_state(phi0), rtol=1e-10, atol=1e-14)
-    y = ida.advance(t_end)
-    amplitude = (y[:: disc.n_fields] - PHI_MEAN) @ c / (c @ c)
-    rate = np.log(amplitude / a0) / t_end
-    assert rate == pytest.approx(sigma, rel=1e-2)
-
-
-# ----------------------------------------------------------------------- (b) conservation
-def test_total_mass_conserved():
-    disc = make_disc(ell=2.0, L=100.0)
-    y0 = noisy_state(disc)
-    b = disc.n_fields
-    mass0 = disc.total_mass(y0[::b])
-    ida = IDAIntegrator(disc, 0.0, y0, rtol=1e-6, atol=1e-8)
-    for t in (10.0, 100.0, 1000.0):
-        y = ida.advance(t)
-        assert abs(disc.total_mass(y[::b]) - mass0) <= 1e-12 * mass0
-    assert y[::b].std() > 0.1  # the run did phase separate
-    assert np.all((y[::b] > 0.0) & (y[::b] < 1.0))
-
-
-# ----------------------------------------------------------------------- (c) reference
-def test_agrees_with_scipy_bdf_on_local_ode():
-    disc = make_disc(ell=0.0, L=50.0)
-    assert disc.n_fields == 1  # an ODE: no algebraic fields
-    y0 = noisy_state(disc)
-    t_end = 100.0  # interfaces formed, before coarsening
-    ref = si.solve_ivp(
-        lambda t, y: disc.rhs(y),
-        (0.0, t_end),
-        y0,
-        method="BDF",
-        rtol=1e-10,
-        atol=1e-12,
-        jac=lambda t, y: disc.jacobian_sparse(y),
-    )
-    assert ref.success
-    y_ref = ref.y[:, -1]
-    assert y_ref.std() > 0.02
-    errors = {}
-    for rtol in (1e-6, 1e-8):
-        ida = IDAIntegrator(disc, 0.0, y0, rtol=rtol, atol=1e-2 * rtol)
-        errors[rtol] = np.abs(ida.advance(t_end) - y_ref).max()
-        assert errors[rtol] <= 200.0 * rtol
-    assert errors[1e-8] < 0.1 * errors[1e-6]  # the error follows the tolerance
 
 
 def test_outputs_exactly_at_requested_times():
@@ -126,20 +65,6 @@ def test_stop_at_outputs_ends_steps_on_output_times():
         assert ida.t == float(t) and ida._accepted[0] == float(t)
     assert np.abs(y - ref).max() < 1e-5
     assert np.abs(disc.rhs(y)[~disc.differential]).max() < 1e-7
-
-
-def test_stats_are_filled():
-    disc = make_disc(ell=2.0, L=50.0)
-    ida = IDAIntegrator(disc, 0.0, noisy_state(disc), rtol=1e-6, atol=1e-8)
-    ida.advance(200.0)
-    s = ida.stats
-    assert s.steps > 10
-    assert s.jacobians > 0 and s.factorizations >= s.jacobians
-    assert s.rhs_calls >= s.steps and s.newton_iterations >= s.steps
-    assert s.wall_time > 0.0
-    assert ida.step_size > 0.0
-    assert s.failed_steps >= s.error_test_failures >= 0
-    assert set(s.as_dict()) >= {"steps", "rhs_calls", "jacobians", "wall_time"}
 
 
 def test_portable_counters_without_ida_memory(monkeypatch):
