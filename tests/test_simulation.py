@@ -156,6 +156,7 @@ def test_dataset_contents(tmp_path):
         assert key in ds.attrs, key
     assert ds.attrs["status"] == "complete"
     assert ds.attrs["stats_steps"] > 0
+    assert Parameters.from_attrs(ds.attrs) == params  # the attributes rebuild the parameters
     # the sigma stored is the stress of the stored phi (s1 - G/J~ of the discrete solve)
     from gelphase.discretisation import Discretisation
     from gelphase.grid import PeriodicGrid
