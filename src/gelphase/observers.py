@@ -181,12 +181,12 @@ class ObserverError(Exception):
     t : float
         The output time at which it was evaluated.
     reason : str
-        What went wrong.
+        What went wrong, as a verb phrase ("raised ValueError: ...", "returned ...").
     """
 
     def __init__(self, observer: str, t: float, reason: str) -> None:
         self.observer, self.t, self.reason = observer, float(t), reason
-        super().__init__(f"observer {observer!r} failed at t = {self.t:.6g}: {reason}")
+        super().__init__(f"observer {observer!r} at t = {self.t:.6g} {reason}")
 
 
 class Observer:
@@ -448,7 +448,7 @@ class ObserverSet:
             try:
                 value = obs.observe(state)
             except Exception as exc:
-                raise ObserverError(obs.name, state.t, f"{type(exc).__name__}: {exc}") from exc
+                raise ObserverError(obs.name, state.t, f"raised {type(exc).__name__}: {exc}") from exc
             if obs.store:
                 values[obs.name] = self._checked(obs.name, value, state.t)
         return values
@@ -477,6 +477,7 @@ class ObserverSet:
         out += [
             RecordedVariable(o.name, o.long_name, o.interval, {"observer_interval": o.interval})
             for o in self.user
+            if o.store
         ]
         return out
 
@@ -496,7 +497,7 @@ def summary_lines(ds: xr.Dataset) -> list[str]:
         times = ds[tdim].values if tdim in ds.coords else np.array([])
         n = int(var.sizes.get(tdim, 0)) if tdim else 0
         every = int(var.attrs["observer_interval"])
-        head = f"observer {name} (every {every} output{'s' if every != 1 else ''})"
+        head = f"observer {name} (every {'' if every == 1 else f'{every} '}output{'s' if every != 1 else ''})"
         if n == 0:
             lines.append(f"{head}: no values")
             continue

@@ -455,10 +455,12 @@ class Simulation:
             start = int(checkpoint["next_index"])
             run.drop_rows_from(start)
             integ = self._restore(checkpoint)
-            for obs in self.observers:  # the shape of values recorded before the kill
-                earlier = [i for i in run.rows() if i < start and obs.observes_at(i)]
-                if earlier:
-                    observers.expect_shape(obs.name, run.read_row(earlier[-1])[obs.name].shape)
+            rows = run.rows()
+            for obs in self.observers:  # the shape of the values recorded before the kill
+                earlier = [i for i in rows if obs.observes_at(i)] if obs.store else []
+                record = run.read_row(earlier[-1]) if earlier else {}
+                if obs.name in record:
+                    observers.expect_shape(obs.name, record[obs.name].shape)
 
         last_checkpoint = _time.perf_counter()
         observers.start(self.times, start)
@@ -479,7 +481,8 @@ class Simulation:
             raise self._fail(run, integ, tmpdir, exc.t, exc.h, exc.reason, str(exc), observers) from exc
         except ObserverError as exc:
             cause = exc if exc.__cause__ is None else exc.__cause__
-            raise self._fail(run, integ, tmpdir, exc.t, integ.step_size, str(exc), str(exc),
+            reason = f"observer {exc.observer!r} {exc.reason}"
+            raise self._fail(run, integ, tmpdir, exc.t, integ.step_size, reason, str(exc),
                              observers, observer=exc.observer) from cause
         finally:
             observers.finish()
