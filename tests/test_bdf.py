@@ -1,4 +1,7 @@
-"""gelphase's own BDF/NDF integrator: exact checkpoints, order and reuse, options."""
+"""gelphase's own BDF/NDF integrator: exact checkpoints, order and reuse, options.
+
+The contract every integrator fulfils is tested for bdf in ``test_integrators.py``.
+"""
 
 import numpy as np
 import pytest
@@ -22,9 +25,10 @@ def test_state_round_trip_continues_bit_identically(ell):
     disc, y0 = _problem(ell)
     a = BDFIntegrator(disc, 0.0, y0)
     a.advance(300.0)
-    state = a.get_state()
-    b = BDFIntegrator(disc, 0.0, y0)
-    b.set_state({k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in state.items()})
+    state = a.checkpoint_state()
+    assert {"D", "jac", "c_lu", "newton_rate", "stats_steps"} <= set(state)
+    b = BDFIntegrator.restore(disc, {k: np.asarray(v).copy() for k, v in state.items()})
+    assert b.order == a.order and b.h == a.h and b.t == a.t
     for t in (500.0, 2000.0, 1e4):
         np.testing.assert_array_equal(a.advance(t), b.advance(t))
     assert a.stats.steps == b.stats.steps and a.stats.factorizations == b.stats.factorizations
@@ -52,17 +56,6 @@ def test_block_lu_and_superlu_give_the_same_solution(ell):
     b = BDFIntegrator(disc, 0.0, y0, linear_solver="splu").advance(1e3)
     # different round-off only: far below the tolerance
     assert np.max(np.abs(a - b)[:: disc.n_fields]) < 1e-7
-
-
-def test_interpolated_output_does_not_change_the_steps():
-    disc, y0 = _problem(ell=2.0, L=50.0)
-    coarse = BDFIntegrator(disc, 0.0, y0)
-    fine = BDFIntegrator(disc, 0.0, y0)
-    y_coarse = coarse.advance(1e3)
-    for t in np.linspace(10, 1e3, 40):
-        y_fine = fine.advance(t)
-    np.testing.assert_array_equal(y_coarse, y_fine)
-    assert coarse.stats.steps == fine.stats.steps
 
 
 def test_bad_options():
