@@ -11,7 +11,11 @@ try:
 except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0.0.0+unknown"
 
+from .observers import Observer  # noqa: E402
 from .parameters import ParameterError, Parameters  # noqa: E402
 from .simulation import Simulation, SimulationError, simulate  # noqa: E402
 
-__all__ = ["Parameters", "ParameterError", "Simulation", "SimulationError", "simulate", "__version__"]
+__all__ = [
+    "Parameters", "ParameterError", "Simulation", "SimulationError", "simulate", "Observer",
+    "__version__",
+]

@@ -41,6 +41,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic_core import PydanticCustomError
 
 from .parameters import ParameterError, Parameters
 
@@ -77,11 +78,23 @@ class InitialConfig(_Strict):
 
 
 class SolverConfig(_Strict):
-    name: Literal["bdf", "ida"] = "bdf"
+    name: str = "bdf"
     rtol: float = Field(1e-6, gt=0, lt=1)
     atol: float = Field(1e-8, gt=0, lt=1)
     checkpoint_interval: float = Field(60.0, ge=0, allow_inf_nan=False)
     options: dict[str, Any] = Field(default_factory=dict)
+
+    @field_validator("name")
+    @classmethod
+    def _registered(cls, v: str) -> str:
+        from .integrators import registered_integrators
+
+        names = [repr(n) for n in registered_integrators()]
+        if v not in registered_integrators():
+            choices = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " or " + names[-1]
+            raise PydanticCustomError("integrator", "input should be {choices}",
+                                      {"choices": choices})
+        return v
 
 
 class RunConfig(_Strict):

@@ -98,17 +98,6 @@ def initial_profile(params: Parameters, grid: PeriodicGrid, seed: int | None, no
     return phi
 
 
-def _phi_range_check(b: int):
-    def check(y: NDArray) -> str | None:
-        phi = y[::b]
-        lo, hi = float(phi.min()), float(phi.max())
-        if lo <= 0.0 or hi >= 1.0:
-            return f"phi left (0, 1): min {lo:.3g}, max {hi:.3g}"
-        return None
-
-    return check
-
-
 def _attr_value(value: Any) -> Any:
     if value is None:
         return ""
@@ -217,6 +206,10 @@ class Simulation:
         else:
             self.initial = self._validate_initial(initial)
             self.initial_kind = "given"
+        if self.params.law.parameters:  # a law with an admissible set smaller than J > 0
+            problem = self.disc.check_state(self.disc.consistent_state(self.initial))
+            if problem is not None:
+                raise ParameterError(f"initial is not admissible: {problem}")
         self.output = None if output is None else Path(output)
 
     # ------------------------------------------------------------------ validation
@@ -376,7 +369,7 @@ class Simulation:
         return attrs
 
     def _integrator_options(self) -> dict[str, Any]:
-        return dict(rtol=self.rtol, atol=self.atol, check=_phi_range_check(self.disc.n_fields),
+        return dict(rtol=self.rtol, atol=self.atol, check=self.disc.check_state,
                     **self.solver_options)
 
     def _make_integrator(self, t0: float, y0: NDArray) -> Integrator:

@@ -6,6 +6,7 @@ import argparse
 import sys
 from typing import Any
 
+from ..integrators import registered_integrators
 from ..parameters import parameter_specs
 from ._options import add_parameter_arguments
 
@@ -49,7 +50,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     g.add_argument("--per-decade", dest="per_decade", type=int)
     g.add_argument("--seed", type=int)
     g.add_argument("--noise", type=float)
-    g.add_argument("--solver", choices=("bdf", "ida"))
+    g.add_argument("--solver", choices=registered_integrators())
     g.add_argument("--rtol", type=float)
     g.add_argument("--atol", type=float)
     g.add_argument("--checkpoint-interval", dest="checkpoint_interval", type=float)
