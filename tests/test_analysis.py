@@ -11,7 +11,9 @@ from gelphase.analysis import (
     analyse,
     arrest_time,
     coarsening_exponent,
+    DROPLET_DEPTH,
     droplet_count,
+    droplet_mask,
     droplet_sizes,
     find_droplets,
     is_arrested,
@@ -78,10 +80,18 @@ class TestFindDroplets:
         drops = find_droplets(phi, DX, 0.4)
         assert [(d.start, d.end, d.n_points) for d in drops] == [(10, 14, 5), (16, 20, 5)]
         assert droplet_count(phi, 0.4) == 2
-        # the separating point is the only one at 0.45: a threshold above it merges them
+        # a separating point at 0.45 (>= threshold + depth) still separates them ...
         phi[15] = 0.45
-        assert droplet_count(phi, 0.4) == 2
-        (merged,) = find_droplets(phi, DX, 0.5)
+        assert droplet_count(phi, 0.4, depth=0.05) == 2
+        # ... one at 0.43 is not a domain of the continuous phase: one droplet of 11 points
+        phi[15] = 0.43
+        assert droplet_count(phi, 0.4, depth=0.0) == 2
+        (one,) = find_droplets(phi, DX, 0.4)
+        assert (one.start, one.end, one.n_points) == (10, 20, 11)
+        assert one.size == pytest.approx(11 * DX)
+        # a threshold above the separating point merges them under any depth
+        phi[15] = 0.45
+        (merged,) = find_droplets(phi, DX, 0.5, depth=0.0)
         assert (merged.start, merged.end, merged.n_points) == (10, 20, 11)
         # 0.5 is crossed between 0.6 and 0.2 three quarters of a cell out from each end point
         assert merged.size == pytest.approx((10 + 0.75 + 0.75) * DX)
@@ -89,16 +99,20 @@ class TestFindDroplets:
     def test_threshold_changes_the_answer(self):
         phi = np.full(N, HIGH)
         phi[50:60] = 0.2  # deep droplet
-        phi[200:230] = 0.35  # shallow droplet
-        assert droplet_count(phi, 0.4) == 2
-        assert droplet_count(phi, 0.3) == 1
-        assert droplet_count(phi, 0.1) == 0
-        assert droplet_count(phi, 0.7) == 0  # everything below: no interface, no droplet
+        phi[200:230] = 0.37  # shallow dip
+        assert droplet_count(phi, 0.4, depth=0.0) == 2
+        assert droplet_count(phi, 0.4) == 1  # the dip is not 0.05 deep
+        assert droplet_count(phi, 0.4, depth=0.02) == 2
+        for depth in (0.0, 0.05):
+            assert droplet_count(phi, 0.3, depth=depth) == 1
+            assert droplet_count(phi, 0.1, depth=depth) == 0
+            assert droplet_count(phi, 0.7, depth=depth) == 0  # all below: no interface, no droplet
         # one threshold per profile of a history
         history = np.stack([phi, phi, phi])
-        assert list(droplet_count(history, [0.4, 0.3, 0.1])) == [2, 1, 0]
+        assert list(droplet_count(history, [0.4, 0.3, 0.1], depth=0.0)) == [2, 1, 0]
+        assert list(droplet_count(history, [0.4, 0.3, 0.1])) == [1, 1, 0]
         # a point exactly at the threshold is outside
-        assert droplet_count(phi, 0.35) == 1
+        assert droplet_count(phi, 0.37, depth=0.0) == 1
 
     def test_no_droplet(self):
         phi = 0.5 + 0.05 * np.sin(2 * np.pi * 3 * X / L)
@@ -142,7 +156,8 @@ class TestFindDroplets:
         ]
         assert np.max(np.abs(np.diff(sizes))) < 0.01
 
-    def test_history_equals_per_time_calls(self):
+    @pytest.mark.parametrize("depth", [0.0, 0.05, 0.15])
+    def test_history_equals_per_time_calls(self, depth):
         rng = np.random.default_rng(3)
         history = np.stack(
             [
@@ -155,17 +170,21 @@ class TestFindDroplets:
         thresholds = 0.4 + 0.01 * np.arange(len(history))
         for thr in (None, 0.4, thresholds):
             per_row = thr if thr is not None and np.ndim(thr) else [thr] * len(history)
-            counts = droplet_count(history, thr)
-            means = mean_droplet_size(history, DX, thr)
-            totals = total_droplet_size(history, DX, thr)
-            sizes = droplet_sizes(history, DX, thr)
-            assert counts.shape == (len(history),)
+            counts = droplet_count(history, thr, depth=depth)
+            means = mean_droplet_size(history, DX, thr, depth=depth)
+            totals = total_droplet_size(history, DX, thr, depth=depth)
+            sizes = droplet_sizes(history, DX, thr, depth=depth)
+            mask = droplet_mask(history, thr, depth=depth)
+            assert counts.shape == (len(history),) and mask.shape == history.shape
             for k, (row, t) in enumerate(zip(history, per_row)):
-                drops = find_droplets(row, DX, t)
-                assert counts[k] == droplet_count(row, t) == len(drops)
+                drops = find_droplets(row, DX, t, depth=depth)
+                assert counts[k] == droplet_count(row, t, depth=depth) == len(drops)
                 np.testing.assert_allclose(sizes[k], [d.size for d in drops], rtol=1e-12)
                 np.testing.assert_allclose(totals[k], sum(d.size for d in drops), rtol=1e-12)
-                np.testing.assert_allclose(means[k], mean_droplet_size(row, DX, t), rtol=1e-12)
+                np.testing.assert_allclose(
+                    means[k], mean_droplet_size(row, DX, t, depth=depth), rtol=1e-12
+                )
+                assert mask[k].sum() == sum(d.n_points for d in drops)
         assert counts[0] >= 1 and counts[5] >= 15  # the profiles do contain droplets
 
     def test_grid_point_sizes(self):
@@ -184,6 +203,191 @@ class TestFindDroplets:
             find_droplets(np.zeros((2, 5)), DX)
         with pytest.raises(ValueError):
             droplet_count(0.3)
+
+
+# --------------------------------------------------------------------------- droplet definition
+def plain_runs(phi: np.ndarray, thr: float) -> list[tuple[int, int]]:
+    """(first, last) points of the maximal periodic runs with phi < thr: the plain criterion."""
+    below = phi < thr
+    n = phi.size
+    if below.all() or not below.any():
+        return []
+    first_out = int(np.flatnonzero(~below)[0])
+    runs, start = [], None
+    for k in range(first_out, first_out + n + 1):
+        j = k % n
+        if below[j] and start is None:
+            start = j
+        elif not below[j] and start is not None:
+            runs.append((start, (k - 1) % n))
+            start = None
+    return sorted(runs)
+
+
+def schmitt_droplets(phi: np.ndarray, thr: float, depth: float) -> list[tuple[int, int]]:
+    """The droplet definition written as a loop: a hysteresis walk around the periodic grid."""
+    n = phi.size
+    deep, high = phi < thr - depth, phi >= thr + depth
+    if depth == 0:
+        deep, high = phi < thr, phi >= thr
+    if not deep.any() or not high.any():
+        return []
+    origin = int(np.flatnonzero(high)[0])
+    drops, inside, left = [], False, 0
+    for k in range(origin, origin + n + 1):
+        if not inside and deep[k % n]:
+            inside, left = True, k
+            while not high[(left - 1) % n]:  # back to the last point of the continuous phase,
+                left -= 1
+            while phi[left % n] >= thr:  # then forward to the outermost crossing
+                left += 1
+        elif inside and high[k % n]:
+            inside, right = False, k - 1
+            while phi[right % n] >= thr:  # back to the last point below the threshold
+                right -= 1
+            drops.append((left % n, right % n))
+    return sorted(drops)
+
+
+def noisy(amplitude: float, n: int = N, seed: int = 0, mean: float = 0.4) -> np.ndarray:
+    """A uniform state with white noise, mean removed (the simulator's initial condition)."""
+    noise = amplitude * np.random.default_rng(seed).standard_normal(n)
+    return mean + noise - noise.mean()
+
+
+class TestDropletDefinition:
+    @pytest.mark.parametrize("amplitude", [1e-3, 1e-2])
+    @pytest.mark.parametrize("n", [N, 20_000])
+    def test_noisy_uniform_state_has_no_droplet(self, amplitude, n):
+        history = np.stack([noisy(amplitude, n, seed) for seed in range(5)])
+        assert np.all(droplet_count(history, 0.4) == 0)
+        assert np.all(droplet_count(history) == 0)  # threshold: each profile's mean
+        assert np.all(np.isnan(mean_droplet_size(history, DX, 0.4)))
+        assert np.all(total_droplet_size(history, DX, 0.4) == 0.0)
+        assert not droplet_mask(history, 0.4).any()
+        assert find_droplets(history[0], DX, 0.4) == []
+        assert np.isnan(pattern_length(droplet_count(history[0], 0.4), n * DX))
+        # what the plain criterion (depth 0) makes of it: N/4 "droplets" of white noise
+        assert np.all(np.abs(droplet_count(history, 0.4, depth=0.0) / n - 0.25) < 0.02)
+
+    def test_noisy_uniform_run_analyses_to_no_droplet(self):
+        ds = synthetic_run()
+        ds["phi"] = (("time", "x"), np.stack([noisy(a, seed=s) for s, a in
+                                              enumerate([1e-3, 1e-3, 1e-2, 1e-2, 3e-3])]))
+        out = analyse(ds)
+        np.testing.assert_array_equal(out["droplet_count"], 0)
+        assert np.isnan(out["mean_droplet_size"]).all() and np.isnan(out["pattern_length"]).all()
+        assert out.attrs["droplet_depth"] == DROPLET_DEPTH == 0.05
+        assert (analyse(ds, depth=0.0)["droplet_count"] > N / 5).all()
+
+    @pytest.mark.parametrize("noise", [0.0, 1e-2])
+    def test_tanh_droplet_across_the_boundary_is_one(self, noise):
+        # interfaces at x = L - 20.3 and x = 14.6: the droplet contains x = 0 = L
+        width, x_left, x_right = 2.0, L - 20.3, 14.6
+        size = (x_right - x_left) % L
+        centre = (x_left + size / 2) % L
+        u = (X - centre + L / 2) % L - L / 2  # periodic signed distance from the centre
+        phi = 0.4 - 0.3 * np.tanh((u + size / 2) / width) * np.tanh((size / 2 - u) / width)
+        phi = phi + noise * np.random.default_rng(5).standard_normal(N)
+        (d,) = find_droplets(phi, DX, 0.4)
+        assert d.end < d.start  # it wraps
+        assert droplet_count(phi, 0.4) == 1
+        # noise of 1e-2 moves a crossing by ~ noise / slope = 0.01 / (0.3 / width) ~ 0.07
+        assert d.size == pytest.approx(size, abs=0.01 if noise == 0 else 0.5)
+        assert d.center == pytest.approx(centre, abs=0.01 if noise == 0 else 0.5)
+        # the same profile shifted off the boundary: one droplet of the same size
+        (e,) = find_droplets(np.roll(phi, 100), DX, 0.4)
+        assert e.start < e.end and e.size == pytest.approx(d.size, rel=1e-12)
+        assert mean_droplet_size(phi, DX, 0.4) == pytest.approx(d.size)
+
+    def test_noise_inside_a_droplet_does_not_split_it(self):
+        clean = tanh_droplet(60.0, 120.0, 2.0)
+        phi = clean + 0.02 * np.random.default_rng(2).standard_normal(N)
+        # three interior points poke above the threshold (by less than the depth)
+        spikes = [150, 180, 205]
+        phi[spikes] = [0.41, 0.44, 0.42]
+        assert droplet_count(phi, 0.4, depth=0.0) >= 4  # the plain criterion splits it
+        (d,) = find_droplets(phi, DX, 0.4)
+        assert d.size == pytest.approx(60.0, abs=0.5)
+        assert droplet_mask(phi, 0.4)[spikes].all()
+        # a spike reaching threshold + depth is a (very thin) continuous-phase domain: it splits
+        phi[180] = 0.46
+        assert droplet_count(phi, 0.4) == 2
+
+    def test_noisy_interfaces_give_one_droplet_each(self):
+        phi = tanh_droplet(60.0, 120.0, 2.0) + tanh_droplet(150.0, 170.0, 2.0) - 0.7
+        # noise at the crossings: extra sub-runs on both sides of both interfaces
+        for centre in (60.0, 120.0, 150.0, 170.0):
+            i = int(round(centre / DX))
+            phi[i - 3:i + 4] = 0.4 + 0.01 * np.array([1, -1, 1, -1, 1, -1, 1])
+        assert droplet_count(phi, 0.4, depth=0.0) > 2
+        drops = find_droplets(phi, DX, 0.4)
+        assert len(drops) == 2
+        # each droplet extends to its outermost crossing: within the noisy stretch of 7 points
+        for d, (xl, xr) in zip(drops, [(60.0, 120.0), (150.0, 170.0)]):
+            assert abs(d.left - xl) <= 3.5 * DX and abs(d.right - xr) <= 3.5 * DX
+
+    @pytest.mark.parametrize("amplitude, expected", [(0.03, 0), (0.049, 0), (0.06, 1), (0.3, 1)])
+    def test_shallow_dips_are_not_droplets(self, amplitude, expected):
+        # a Gaussian dip of the given depth in an otherwise phase-separated profile
+        phi = tanh_droplet(20.0, 40.0, 2.0)
+        phi = phi - amplitude * np.exp(-((X - 120.0) ** 2) / (2 * 4.0**2))
+        phi[(X > 100) & (X < 140)] -= 0.3  # lower the continuous phase there to 0.4
+        assert droplet_count(phi, 0.4) == 1 + expected
+        assert droplet_count(phi, 0.4, depth=0.0) == 2
+        assert droplet_count(phi, 0.4, depth=0.02) == 2
+
+    def test_continuous_phase_between_droplets_must_be_a_domain(self):
+        two = steps([(100, 140), (142, 180)])
+        for bridge, merged in [(0.42, True), (0.449, True), (0.45, False), (0.6, False)]:
+            phi = two.copy()
+            phi[140:142] = bridge
+            drops = find_droplets(phi, DX, 0.4)
+            assert len(drops) == (1 if merged else 2)
+            if merged:
+                assert (drops[0].start, drops[0].end) == (100, 179)
+
+    def test_state_switches_across_the_boundary(self):
+        # the deep point that opens the droplet is after x = 0, the noisy sub-run before it
+        phi = np.full(N, HIGH)
+        phi[N - 4:] = [0.39, 0.41, 0.38, 0.39]
+        phi[:10] = 0.2
+        (d,) = find_droplets(phi, DX, 0.4)
+        assert (d.start, d.end, d.n_points) == (N - 4, 9, 14)
+        assert droplet_count(phi, 0.4, depth=0.0) == 2
+
+    def test_only_one_phase_beyond_the_band_has_no_droplet(self):
+        deep_only = np.full(N, 0.38)
+        deep_only[10:20] = 0.2  # deep, but nothing reaches threshold + depth
+        high_only = np.full(N, 0.42)
+        high_only[10:20] = 0.7
+        for phi in (deep_only, high_only):
+            assert droplet_count(phi, 0.4) == 0 and find_droplets(phi, DX, 0.4) == []
+            assert np.isnan(mean_droplet_size(phi, DX, 0.4))
+        assert droplet_count(deep_only, 0.4, depth=0.0) == 0  # all below: no interface
+
+    @pytest.mark.parametrize("seed", range(6))
+    def test_vectorised_definition_matches_the_loop(self, seed):
+        rng = np.random.default_rng(seed)
+        k = rng.integers(1, 25, size=3)
+        phi = 0.4 + sum(rng.uniform(0.02, 0.15) * np.sin(2 * np.pi * m * X / L + rng.uniform(0, 7))
+                        for m in k) + rng.uniform(0.002, 0.03) * rng.standard_normal(N)
+        phi = np.roll(phi, int(rng.integers(N)))
+        for depth in (0.0, 0.01, 0.05, 0.1):
+            got = [(d.start, d.end) for d in find_droplets(phi, DX, 0.4, depth=depth)]
+            assert got == schmitt_droplets(phi, 0.4, depth)
+            assert droplet_count(phi, 0.4, depth=depth) == len(got)
+        # depth 0 is the plain criterion
+        assert [(d.start, d.end) for d in find_droplets(phi, DX, 0.4, depth=0.0)] == \
+            plain_runs(phi, 0.4)
+
+    @pytest.mark.parametrize("depth", [-0.1, np.nan, np.inf])
+    def test_bad_depth(self, depth):
+        for call in (lambda: droplet_count(np.ones(N), 0.4, depth=depth),
+                     lambda: find_droplets(np.ones(N), DX, 0.4, depth=depth),
+                     lambda: analyse(synthetic_run(), depth=depth)):
+            with pytest.raises(ValueError, match="depth"):
+                call()
 
 
 # --------------------------------------------------------------------------- structure factor
@@ -370,3 +574,46 @@ class TestAnalyse:
         # the count changes from 4 to 1 over the last interval: not arrested
         assert np.isnan(arrest_time(out["time"], out["droplet_count"]))
         assert arrest_time(out["time"][:4], out["droplet_count"][:4]) == 10.0
+
+
+# --------------------------------------------------------------------------- simulated runs
+SIMULATED = {
+    # reference problems B1 (non-local) and B3 (local) on a small domain
+    "nonlocal": (dict(phi_mean=0.4, chi=3.0, G=0.01, K=0.01, ell=2.0), 30.0),
+    "local": (dict(phi_mean=0.4, chi=2.5, G=0.01, K=0.01, ell=0.0), 300.0),
+}
+
+
+@pytest.fixture(scope="module", params=sorted(SIMULATED))
+def simulated(request):
+    from gelphase import Parameters, simulate
+
+    params, before_onset = SIMULATED[request.param]
+    times = np.concatenate([[0.0], np.logspace(0, 4, 41)])
+    ds = simulate(Parameters(**params), L=200.0, dx=0.5, times=times, seed=1, progress=False)
+    return ds, before_onset
+
+
+def test_simulated_run_counts_no_noise_and_every_domain(simulated):
+    ds, before_onset = simulated
+    t = ds["time"].values
+    phi = ds["phi"].values
+    new = droplet_count(phi, 0.4)
+    old = droplet_count(phi, 0.4, depth=0.0)
+    # the simulator's own diagnostics use the same definition
+    np.testing.assert_array_equal(ds["droplet_count"].values, new)
+    np.testing.assert_array_equal(analyse(ds)["droplet_count"].values, new)
+    # before the onset: the plain criterion counts the noise (~N/4 at t = 0), droplets are none
+    early = t <= before_onset
+    assert old[0] > 80 and np.all(old[early] > 10)
+    assert np.all(new[early] == 0)
+    assert np.isnan(ds["mean_droplet_size"].values[early]).all()
+    # phase separated: both definitions agree (a coalescence in progress, two droplets joined
+    # by a bridge of the continuous phase below threshold + depth, may differ by one or two)
+    separated = np.flatnonzero(new > 0)[0] + np.argmax(old[new > 0] == new[new > 0])
+    assert np.all(np.abs(old[separated:] - new[separated:]) <= 2)
+    late = slice(-4, None)
+    np.testing.assert_array_equal(new[late], old[late])
+    assert np.all(new[late] >= 5)
+    np.testing.assert_allclose(mean_droplet_size(phi[late], DX, 0.4),
+                               mean_droplet_size(phi[late], DX, 0.4, depth=0.0), rtol=1e-12)

@@ -5,12 +5,38 @@ A simulation stores the network volume fraction ``phi(time, x)`` on a uniform pe
 quantities the paper reports (Paulin, Qiang & Zwicker 2025, sections 4-5):
 
 Droplets
-    A *droplet* is a maximal run of neighbouring grid points, on the periodic grid, at which
-    ``phi < threshold``; the threshold lies between the two coexisting phases and defaults to the
-    mean network fraction ``phi_mean``. A run that crosses ``x = 0 = L`` is one droplet. A profile
-    that lies below the threshold *everywhere* has no interface and therefore **no droplet**
-    (count 0), exactly like a profile that lies above it everywhere. A point with
-    ``phi == threshold`` counts as outside.
+    A *droplet* is a phase-separated domain of the network-poor phase, not a fluctuation. Its
+    interfaces lie where ``phi`` crosses a ``threshold`` between the two coexisting phases
+    (default: the mean network fraction ``phi_mean``), and it must be *deep*: somewhere inside
+    it ``phi < threshold - depth``. Symmetrically, two droplets are separate only if the
+    continuous (network-rich) phase between them rises to ``phi >= threshold + depth``.
+    Operationally this is a hysteresis (a Schmitt trigger) along the periodic grid: a deep point
+    switches *into* a droplet, a point with ``phi >= threshold + depth`` switches *out*, points in
+    between keep the current state; each droplet then extends to its outermost threshold
+    crossings (from the first point below the threshold after the last point of the continuous
+    phase to the last point below it before the next one). Consequences: a noisy uniform state has no droplet; a shallow dip (minimum above
+    ``threshold - depth``) is not a droplet; noise that pokes above the threshold inside a
+    droplet, or a small sub-run next to its interface, does not split it; a droplet that
+    crosses ``x = 0 = L`` is one droplet. A profile without a deep point, or without a point
+    ``>= threshold + depth`` (e.g. entirely below the threshold: no interface) has **no
+    droplet**.
+
+    The default ``depth`` is :data:`DROPLET_DEPTH` = 0.05 in volume fraction. It must be large
+    against fluctuations and small against the contrast of phase-separated domains. Initial
+    noise is 1e-3 by default (0.05 is 50 standard deviations; 5 for noise 1e-2, whose largest
+    excursion over 10^4 grid points is ~4 standard deviations), and linear growth smooths it
+    before the amplitude rises. The coexisting phases lie much further from ``phi_mean``: over
+    the paper's parameters (``phi_mean = 0.4``, ``chi = 2.5 .. 3.5``, ``G = K <= 0.3``,
+    ``ell = 0 .. 5``) the network-poor phase of the simulated domains lies 0.15 - 0.33 below
+    ``phi_mean`` (weakest: ``chi = 2.5``, ``ell = 2``, ``G = K = 0.1``, droplets at 0.24) and
+    the network-rich phase 0.2 - 0.5 above it, so 0.05 is at most a third of the way to either
+    phase. A growing pattern is counted from the time its amplitude reaches ``depth``, i.e. from
+    the onset of phase separation, and a dissolving droplet stops counting shortly before it
+    vanishes. The depth is fixed, not a fraction of the binodal gap, because it must apply to
+    profiles without their model parameters (the simulator's online diagnostics); close to a
+    critical point, where the gap itself shrinks towards ``depth``, choose a smaller one.
+    ``depth=0`` restores the plain criterion: every maximal run with ``phi < threshold``.
+    A point with ``phi == threshold`` counts as outside.
 
 Droplet size
     The length of a droplet in the lab (Eulerian) frame. Each of its two interfaces is located
@@ -48,7 +74,9 @@ import xarray as xr
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "DROPLET_DEPTH",
     "Droplet",
+    "droplet_mask",
     "find_droplets",
     "droplet_count",
     "droplet_sizes",
@@ -68,6 +96,10 @@ __all__ = [
 ]
 
 PeakRefinement = Literal["parabolic", "sinc", "none"]
+
+#: Default minimum depth of a droplet below the threshold, and height of the continuous phase
+#: above it (volume fraction); see the module notes.
+DROPLET_DEPTH = 0.05
 
 
 # --------------------------------------------------------------------------- helpers
@@ -92,19 +124,94 @@ def _thresholds(phi: NDArray[np.float64], threshold: ArrayLike | None) -> NDArra
     return np.broadcast_to(threshold, phi.shape[:-1])[..., np.newaxis]
 
 
+def _check_depth(depth: float) -> float:
+    depth = float(depth)
+    if not (np.isfinite(depth) and depth >= 0.0):
+        raise ValueError(f"depth = {depth} must be a finite number >= 0")
+    return depth
+
+
+def _previous_index(mask: NDArray[np.bool_]) -> NDArray[np.int64]:
+    """Index of the nearest True at or before each point, periodically (unwrapped: may be < 0).
+
+    Rows without any True get values below ``-N``; callers must exclude them.
+    """
+    n = mask.shape[-1]
+    index = np.where(mask, np.arange(n), -1)
+    previous = np.maximum.accumulate(index, axis=-1)
+    last = previous[..., -1:]  # last True of the row, -1 if none
+    return np.where(previous >= 0, previous, last - n)
+
+
+def _next_index(mask: NDArray[np.bool_]) -> NDArray[np.int64]:
+    """Index of the nearest True at or after each point, periodically (unwrapped: may be >= N).
+
+    Rows without any True get values of ``3 N`` and more; callers must exclude them.
+    """
+    n = mask.shape[-1]
+    index = np.where(mask, np.arange(n), 2 * n)
+    following = np.minimum.accumulate(index[..., ::-1], axis=-1)[..., ::-1]
+    first = following[..., :1]  # first True of the row, 2N if none
+    return np.where(following < 2 * n, following, first + n)
+
+
+def _lookup(values: NDArray, index: NDArray[np.int64]) -> NDArray:
+    """``values[..., index % N]`` row by row."""
+    return np.take_along_axis(values, index % values.shape[-1], axis=-1)
+
+
+def _droplet_mask(phi: NDArray[np.float64], thr: NDArray[np.float64], depth: float) -> NDArray[np.bool_]:
+    """Points inside a droplet (phase-separated domain, see the module notes), periodic.
+
+    Hysteresis: a point with ``phi < thr - depth`` is *deep* (certainly inside), one with
+    ``phi >= thr + depth`` is *high* (certainly outside). Along the periodic grid the droplets
+    are the stretches from a deep point to the next high point; each is bounded by its outermost
+    threshold crossings: it starts at the first point with ``phi < thr`` after the last high
+    point before its first deep point, and ends at the last point with ``phi < thr`` before the
+    next high point. Points in
+    the band ``thr - depth <= phi < thr + depth`` between two deep points (noise inside a
+    droplet) belong to it, those between two high points (shallow dips in the continuous phase)
+    do not. A row without a deep or without a high point has no droplet. For ``depth = 0`` this
+    is exactly ``phi < thr``.
+    """
+    below = phi < thr
+    if depth == 0.0:  # every point is decisive: the droplets are the runs below the threshold
+        return below & below.any(axis=-1, keepdims=True) & ~below.all(axis=-1, keepdims=True)
+    deep = phi < thr - depth
+    high = phi >= thr + depth
+    decisive = deep | high
+    previous = _previous_index(decisive)
+    following = _next_index(decisive)
+    came_from_inside = _lookup(deep, previous)
+    goes_inside = _lookup(deep, following)
+    here = np.arange(phi.shape[-1])
+    # unwrapped indices of the first point < thr at or after the previous decisive point and of
+    # the last point < thr at or before the next one: the outermost threshold crossings
+    n = phi.shape[-1]
+    first_below = _lookup(_next_index(below), previous) + (previous - previous % n)
+    last_below = _lookup(_previous_index(below), following) + (following - following % n)
+    entering = ~came_from_inside & goes_inside & (here >= first_below)
+    leaving = came_from_inside & ~goes_inside & (here <= last_below)
+    inside = (came_from_inside & goes_inside) | entering | leaving
+    has_both = deep.any(axis=-1, keepdims=True) & high.any(axis=-1, keepdims=True)
+    return inside & has_both
+
+
 def _interfaces(
-    phi: NDArray[np.float64], threshold: ArrayLike | None
+    phi: NDArray[np.float64], threshold: ArrayLike | None, depth: float = 0.0
 ) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_], NDArray[np.float64], NDArray[np.float64]]:
     """Inside mask, left/right interface masks and the sub-grid distances (in units of dx).
 
-    ``left[..., i]`` marks the first point of a droplet (``i`` inside, ``i-1`` outside);
-    ``right[..., j]`` the last one (``j`` inside, ``j+1`` outside). ``a[..., i]`` is the distance,
-    in grid spacings, from ``x_i`` back to the threshold crossing between ``x_{i-1}`` and ``x_i``;
-    ``b[..., j]`` the distance from ``x_j`` forward to the crossing between ``x_j`` and
-    ``x_{j+1}``. Both lie in (0, 1] and are 0 away from interfaces.
+    ``inside`` is :func:`_droplet_mask`. ``left[..., i]`` marks the first point of a droplet
+    (``i`` inside, ``i-1`` outside); ``right[..., j]`` the last one (``j`` inside, ``j+1``
+    outside). At both, ``phi`` crosses the threshold: ``phi_{i-1} >= thr > phi_i`` and
+    ``phi_j < thr <= phi_{j+1}``. ``a[..., i]`` is the distance, in grid spacings, from ``x_i``
+    back to the threshold crossing between ``x_{i-1}`` and ``x_i``; ``b[..., j]`` the distance
+    from ``x_j`` forward to the crossing between ``x_j`` and ``x_{j+1}``. Both lie in (0, 1] and
+    are 0 away from interfaces.
     """
     thr = _thresholds(phi, threshold)
-    inside = phi < thr
+    inside = _droplet_mask(phi, thr, _check_depth(depth))
     previous = np.roll(phi, 1, axis=-1)
     following = np.roll(phi, -1, axis=-1)
     left = inside & ~np.roll(inside, 1, axis=-1)
@@ -116,10 +223,14 @@ def _interfaces(
 
 
 def _droplet_statistics(
-    phi: NDArray[np.float64], dx: float, threshold: ArrayLike | None, interpolate: bool = True
+    phi: NDArray[np.float64],
+    dx: float,
+    threshold: ArrayLike | None,
+    interpolate: bool = True,
+    depth: float = DROPLET_DEPTH,
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """Droplet count and summed droplet length of each profile, from one pass."""
-    inside, left, _, a, b = _interfaces(phi, threshold)
+    inside, left, _, a, b = _interfaces(phi, threshold, depth)
     count = left.sum(axis=-1)
     n_inside = np.where(count > 0, inside.sum(axis=-1), 0)
     if interpolate:
@@ -157,7 +268,34 @@ class Droplet(NamedTuple):
 
 
 # --------------------------------------------------------------------------- droplets
-def find_droplets(phi: ArrayLike, dx: float, threshold: float | None = None) -> list[Droplet]:
+def droplet_mask(
+    phi: ArrayLike, threshold: ArrayLike | None = None, *, depth: float = DROPLET_DEPTH
+) -> NDArray[np.bool_]:
+    """Grid points that lie inside a droplet (vectorised over all but the last axis).
+
+    Parameters
+    ----------
+    phi : array_like, shape (..., N)
+        Periodic profile(s); the last axis is space.
+    threshold : float or array_like of shape phi.shape[:-1], optional
+        Level of the interfaces; default: each profile's spatial mean.
+    depth : float
+        Minimum droplet depth, see :func:`droplet_count`.
+
+    Returns
+    -------
+    ndarray of bool, shape phi.shape
+        True inside a droplet. Besides the points below the threshold this includes noise inside
+        a droplet that rises above the threshold by less than ``depth``; it excludes shallow
+        dips. With ``depth=0`` it is ``phi < threshold`` (unless that holds everywhere).
+    """
+    phi = _profiles(phi)
+    return _interfaces(phi, threshold, depth)[0]
+
+
+def find_droplets(
+    phi: ArrayLike, dx: float, threshold: float | None = None, *, depth: float = DROPLET_DEPTH
+) -> list[Droplet]:
     """All droplets of one periodic profile, ordered by their first grid point.
 
     Parameters
@@ -167,21 +305,26 @@ def find_droplets(phi: ArrayLike, dx: float, threshold: float | None = None) -> 
     dx : float
         Grid spacing.
     threshold : float, optional
-        A point with ``phi < threshold`` is inside a droplet. Default: the spatial mean of ``phi``
-        (which equals ``phi_mean`` for a mass-conserving run).
+        Level between the two phases at which the interfaces lie. Default: the spatial mean of
+        ``phi`` (which equals ``phi_mean`` for a mass-conserving run).
+    depth : float
+        A droplet must reach ``phi < threshold - depth``, and the continuous phase between two
+        droplets ``phi >= threshold + depth`` (default :data:`DROPLET_DEPTH`); see the module
+        notes. ``depth=0`` gives every run with ``phi < threshold``.
 
     Returns
     -------
     list of Droplet
-        Empty when ``phi`` lies entirely above, or entirely below, the threshold (no interface).
-        A droplet wrapping around ``x = 0 = L`` appears once, with ``end < start``.
+        Empty when ``phi`` has no droplet (in particular when it lies within ``depth`` of the
+        threshold, or entirely above or below it). A droplet wrapping around ``x = 0 = L``
+        appears once, with ``end < start``.
     """
     phi = _profiles(phi)
     if phi.ndim != 1:
         raise ValueError(f"find_droplets takes one profile of shape (N,), got shape {phi.shape}")
     n = phi.size
     length = n * dx
-    _, left, right, a, b = _interfaces(phi, threshold)
+    _, left, right, a, b = _interfaces(phi, threshold, depth)
     starts = np.flatnonzero(left)
     ends = np.flatnonzero(right)
     if starts.size == 0:
@@ -199,7 +342,9 @@ def find_droplets(phi: ArrayLike, dx: float, threshold: float | None = None) -> 
     ]
 
 
-def droplet_count(phi: ArrayLike, threshold: ArrayLike | None = None) -> NDArray[np.int64]:
+def droplet_count(
+    phi: ArrayLike, threshold: ArrayLike | None = None, *, depth: float = DROPLET_DEPTH
+) -> NDArray[np.int64]:
     """Number of droplets of each profile (vectorised over all but the last axis).
 
     Parameters
@@ -207,20 +352,29 @@ def droplet_count(phi: ArrayLike, threshold: ArrayLike | None = None) -> NDArray
     phi : array_like, shape (..., N)
         Periodic profile(s); the last axis is space.
     threshold : float or array_like of shape phi.shape[:-1], optional
-        Inside-droplet criterion ``phi < threshold``; default: each profile's spatial mean.
+        Level of the interfaces; default: each profile's spatial mean.
+    depth : float
+        Minimum depth of a droplet below the threshold (and height of the continuous phase above
+        it); default :data:`DROPLET_DEPTH`, see the module notes.
 
     Returns
     -------
     ndarray of int, shape phi.shape[:-1]
-        0 for a profile entirely above or entirely below the threshold.
+        0 for a profile without a phase-separated domain: within ``depth`` of the threshold
+        (noise), or entirely above or entirely below it.
     """
     phi = _profiles(phi)
-    _, left, _, _, _ = _interfaces(phi, threshold)
+    _, left, _, _, _ = _interfaces(phi, threshold, depth)
     return left.sum(axis=-1)
 
 
 def droplet_sizes(
-    phi: ArrayLike, dx: float, threshold: ArrayLike | None = None, interpolate: bool = True
+    phi: ArrayLike,
+    dx: float,
+    threshold: ArrayLike | None = None,
+    interpolate: bool = True,
+    *,
+    depth: float = DROPLET_DEPTH,
 ) -> NDArray[np.float64] | list[NDArray[np.float64]]:
     """Lab-frame sizes of the droplets of a profile, or of each profile of a history.
 
@@ -235,6 +389,8 @@ def droplet_sizes(
     interpolate : bool
         True (default): distance between the interpolated threshold crossings. False: number of
         grid points times ``dx``.
+    depth : float
+        Minimum droplet depth, see :func:`droplet_count`.
 
     Returns
     -------
@@ -245,18 +401,29 @@ def droplet_sizes(
     phi = _profiles(phi)
     if phi.ndim == 1:
         return np.array(
-            [d.size if interpolate else d.n_points * dx for d in find_droplets(phi, dx, threshold)]
+            [
+                d.size if interpolate else d.n_points * dx
+                for d in find_droplets(phi, dx, threshold, depth=depth)
+            ]
         )
     if phi.ndim != 2:
         raise ValueError(f"droplet_sizes takes shape (N,) or (T, N), got {phi.shape}")
     thr = [None] * phi.shape[0] if threshold is None else np.broadcast_to(
         np.asarray(threshold, dtype=float), phi.shape[:1]
     )
-    return [droplet_sizes(row, dx, t, interpolate) for row, t in zip(phi, thr)]  # type: ignore[misc]
+    return [
+        droplet_sizes(row, dx, t, interpolate, depth=depth)  # type: ignore[misc]
+        for row, t in zip(phi, thr)
+    ]
 
 
 def total_droplet_size(
-    phi: ArrayLike, dx: float, threshold: ArrayLike | None = None, interpolate: bool = True
+    phi: ArrayLike,
+    dx: float,
+    threshold: ArrayLike | None = None,
+    interpolate: bool = True,
+    *,
+    depth: float = DROPLET_DEPTH,
 ) -> NDArray[np.float64]:
     """Summed lab-frame length of all droplets of each profile (vectorised).
 
@@ -269,16 +436,23 @@ def total_droplet_size(
     dx : float
     threshold : float or array_like of shape phi.shape[:-1], optional
     interpolate : bool
+    depth : float
+        Minimum droplet depth, see :func:`droplet_count`.
 
     Returns
     -------
     ndarray, shape phi.shape[:-1]
     """
-    return _droplet_statistics(_profiles(phi), dx, threshold, interpolate)[1]
+    return _droplet_statistics(_profiles(phi), dx, threshold, interpolate, depth)[1]
 
 
 def mean_droplet_size(
-    phi: ArrayLike, dx: float, threshold: ArrayLike | None = None, interpolate: bool = True
+    phi: ArrayLike,
+    dx: float,
+    threshold: ArrayLike | None = None,
+    interpolate: bool = True,
+    *,
+    depth: float = DROPLET_DEPTH,
 ) -> NDArray[np.float64]:
     """Mean lab-frame droplet size R of each profile (vectorised); NaN where there is no droplet.
 
@@ -290,12 +464,14 @@ def mean_droplet_size(
         Default: each profile's spatial mean.
     interpolate : bool
         Interpolated interface positions (default) or whole grid cells.
+    depth : float
+        Minimum droplet depth, see :func:`droplet_count`.
 
     Returns
     -------
     ndarray, shape phi.shape[:-1]
     """
-    count, total = _droplet_statistics(_profiles(phi), dx, threshold, interpolate)
+    count, total = _droplet_statistics(_profiles(phi), dx, threshold, interpolate, depth)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(count > 0, total / np.maximum(count, 1), np.nan)
 
@@ -547,7 +723,11 @@ def default_threshold(ds: xr.Dataset) -> float | NDArray[np.float64]:
 
 
 def analyse(
-    ds: xr.Dataset, threshold: float | None = None, refine: PeakRefinement = "parabolic"
+    ds: xr.Dataset,
+    threshold: float | None = None,
+    refine: PeakRefinement = "parabolic",
+    *,
+    depth: float = DROPLET_DEPTH,
 ) -> xr.Dataset:
     """Observables of a simulation at every output time.
 
@@ -560,6 +740,8 @@ def analyse(
         Droplet threshold; default ``ds.attrs["phi_mean"]`` (else the spatial mean of ``phi``).
     refine : {"parabolic", "sinc", "none"}
         Refinement of the structure-factor peak, see :func:`peak_wavenumber`.
+    depth : float
+        Minimum droplet depth, see :func:`droplet_count` (default :data:`DROPLET_DEPTH`).
 
     Returns
     -------
@@ -568,13 +750,15 @@ def analyse(
         without droplets), ``pattern_length`` (L / count, NaN without droplets),
         ``peak_wavenumber`` and ``peak_wavelength`` (structure factor, NaN for a uniform
         profile), and ``free_energy`` and ``mass`` copied from ``ds`` when present. Attributes of
-        ``ds`` are carried over, with ``threshold`` and ``peak_refinement`` added.
+        ``ds`` are carried over, with ``threshold``, ``droplet_depth`` and ``peak_refinement``
+        added.
     """
     phi_da = ds["phi"].transpose("time", "x")
     phi = np.asarray(phi_da.values, dtype=float)
     dx = grid_spacing(ds)
     L = domain_length(ds)
     thr = default_threshold(ds) if threshold is None else float(threshold)
+    depth = _check_depth(depth)
 
     # blocks of output times bound the memory of the temporaries (~ 2e6 values per array)
     n_time = phi.shape[0]
@@ -585,7 +769,7 @@ def analyse(
     thr_rows = np.broadcast_to(np.asarray(thr, dtype=float), (n_time,))
     for start in range(0, n_time, block):
         rows = slice(start, start + block)
-        count[rows], total[rows] = _droplet_statistics(phi[rows], dx, thr_rows[rows])
+        count[rows], total[rows] = _droplet_statistics(phi[rows], dx, thr_rows[rows], True, depth)
         q_peak[rows] = peak_wavenumber(phi[rows], dx, refine)
     with np.errstate(divide="ignore", invalid="ignore"):
         mean_size = np.where(count > 0, total / np.maximum(count, 1), np.nan)
@@ -604,7 +788,7 @@ def analyse(
         if name in ds:
             out[name] = ds[name]
     descriptions = {
-        "droplet_count": "number of droplets (periodic runs with phi < threshold)",
+        "droplet_count": "number of droplets (phase-separated domains below the threshold)",
         "mean_droplet_size": "mean droplet length R in the lab frame (interpolated interfaces)",
         "pattern_length": "L / droplet_count",
         "peak_wavenumber": "wavenumber of the structure-factor maximum (q > 0)",
@@ -613,5 +797,6 @@ def analyse(
     for name, text in descriptions.items():
         out[name].attrs["long_name"] = text
     out.attrs["threshold"] = float(thr) if np.ndim(thr) == 0 else "spatial mean of phi"
+    out.attrs["droplet_depth"] = depth
     out.attrs["peak_refinement"] = refine
     return out
