@@ -7,36 +7,36 @@ quantities the paper reports (Paulin, Qiang & Zwicker 2025, sections 4-5):
 Droplets
     A *droplet* is a phase-separated domain of the network-poor phase, not a fluctuation. Its
     interfaces lie where ``phi`` crosses a ``threshold`` between the two coexisting phases
-    (default: the mean network fraction ``phi_mean``), and it must be *deep*: somewhere inside
-    it ``phi < threshold - depth``. Symmetrically, two droplets are separate only if the
-    continuous (network-rich) phase between them rises to ``phi >= threshold + depth``.
-    Operationally this is a hysteresis (a Schmitt trigger) along the periodic grid: a deep point
-    switches *into* a droplet, a point with ``phi >= threshold + depth`` switches *out*, points in
-    between keep the current state; each droplet then extends to its outermost threshold
-    crossings (from the first point below the threshold after the last point of the continuous
-    phase to the last point below it before the next one). Consequences: a noisy uniform state has no droplet; a shallow dip (minimum above
-    ``threshold - depth``) is not a droplet; noise that pokes above the threshold inside a
-    droplet, or a small sub-run next to its interface, does not split it; a droplet that
+    (default: the mean network fraction ``phi_mean``), and it must be *deep*: somewhere inside it
+    ``phi < threshold - depth``. Symmetrically, two droplets are separate only if the continuous
+    (network-rich) phase between them rises to ``phi >= threshold + depth``. Operationally this is
+    a hysteresis (a Schmitt trigger) along the periodic grid: a deep point switches *into* a
+    droplet, a point with ``phi >= threshold + depth`` switches *out*, points in between keep the
+    current state; each droplet then extends to its outermost threshold crossings (from the first
+    point below the threshold after the last point of the continuous phase to the last point below
+    it before the next one). Consequences: a noisy uniform state has no droplet; a shallow dip
+    (minimum above ``threshold - depth``) is not a droplet; noise that pokes above the threshold
+    inside a droplet, or a small sub-run next to its interface, does not split it; a droplet that
     crosses ``x = 0 = L`` is one droplet. A profile without a deep point, or without a point
-    ``>= threshold + depth`` (e.g. entirely below the threshold: no interface) has **no
+    ``phi >= threshold + depth`` (e.g. entirely below the threshold: no interface) has **no
     droplet**.
 
     The default ``depth`` is :data:`DROPLET_DEPTH` = 0.05 in volume fraction. It must be large
-    against fluctuations and small against the contrast of phase-separated domains. Initial
-    noise is 1e-3 by default (0.05 is 50 standard deviations; 5 for noise 1e-2, whose largest
-    excursion over 10^4 grid points is ~4 standard deviations), and linear growth smooths it
-    before the amplitude rises. The coexisting phases lie much further from ``phi_mean``: over
-    the paper's parameters (``phi_mean = 0.4``, ``chi = 2.5 .. 3.5``, ``G = K <= 0.3``,
-    ``ell = 0 .. 5``) the network-poor phase of the simulated domains lies 0.15 - 0.33 below
-    ``phi_mean`` (weakest: ``chi = 2.5``, ``ell = 2``, ``G = K = 0.1``, droplets at 0.24) and
-    the network-rich phase 0.2 - 0.5 above it, so 0.05 is at most a third of the way to either
-    phase. A growing pattern is counted from the time its amplitude reaches ``depth``, i.e. from
-    the onset of phase separation, and a dissolving droplet stops counting shortly before it
-    vanishes. The depth is fixed, not a fraction of the binodal gap, because it must apply to
-    profiles without their model parameters (the simulator's online diagnostics); close to a
-    critical point, where the gap itself shrinks towards ``depth``, choose a smaller one.
-    ``depth=0`` restores the plain criterion: every maximal run with ``phi < threshold``.
-    A point with ``phi == threshold`` counts as outside.
+    against fluctuations and small against the contrast of phase-separated domains. Initial noise
+    is 1e-3 by default (0.05 is 50 standard deviations; 5 for noise 1e-2, whose largest excursion
+    over 10^4 grid points is ~4 standard deviations), and linear growth smooths it before the
+    amplitude rises. The coexisting phases lie much further from ``phi_mean``: in simulations at
+    the paper's ``phi_mean = 0.4`` (``chi = 2.5`` and 3, ``ell = 0`` and 2, ``G = K = 0 .. 0.3``,
+    both flux forms) the network-poor phase lies 0.16 - 0.33 below ``phi_mean`` (closest:
+    ``chi = 2.5``, ``ell = 2``, ``G = K = 0.1``, droplets at 0.24) and the network-rich phase 0.23 - 0.53
+    above it, so 0.05 is at most a third of the way to either phase (docs/model.md, section 8). A
+    growing pattern is counted from the time its amplitude reaches ``depth``, i.e. from the onset
+    of phase separation, and a dissolving droplet stops counting shortly before it vanishes. The
+    depth is fixed, not a fraction of the binodal gap, because it must apply to profiles without
+    their model parameters (the simulator's online diagnostics); close to a critical point, where
+    the gap itself shrinks towards ``depth``, choose a smaller one. ``depth=0`` restores the plain
+    criterion: every maximal run with ``phi < threshold``. A point with ``phi == threshold`` counts
+    as outside.
 
 Droplet size
     The length of a droplet in the lab (Eulerian) frame. Each of its two interfaces is located
@@ -160,7 +160,9 @@ def _lookup(values: NDArray, index: NDArray[np.int64]) -> NDArray:
     return np.take_along_axis(values, index % values.shape[-1], axis=-1)
 
 
-def _droplet_mask(phi: NDArray[np.float64], thr: NDArray[np.float64], depth: float) -> NDArray[np.bool_]:
+def _droplet_mask(
+    phi: NDArray[np.float64], thr: NDArray[np.float64], depth: float
+) -> NDArray[np.bool_]:
     """Points inside a droplet (phase-separated domain, see the module notes), periodic.
 
     Hysteresis: a point with ``phi < thr - depth`` is *deep* (certainly inside), one with
