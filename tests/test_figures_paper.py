@@ -33,9 +33,12 @@ def test_figure4_data_and_curves(tiny):
     counts = rp.load_collated(data / "fig4_counts")
     mean = counts["droplet_count"].sel(flux="A").mean("realisation")
     assert np.isfinite(mean).all()
-    # after the onset (here: past the first few outputs) the count does not increase
-    late = mean.isel(time=slice(3, None)).values
-    assert np.all(np.diff(late, axis=-1) <= 0.5 + 1e-9)
+    # droplets are phase-separated domains: none in the initial noise, and once the count has
+    # risen at the onset it does not rise again after its maximum (coarsening)
+    assert np.all(mean.isel(time=0).values == 0) and float(mean.isel(time=-1).max()) > 0
+    for series in mean.values.reshape(-1, mean.sizes["time"]):
+        peak = int(np.argmax(series))
+        assert np.all(np.diff(series[peak:]) <= 0.5 + 1e-9)
     fig = pf.figure4(runs, counts, window=(0.0, 40.0))
     assert len(fig.axes) >= 4  # three kymographs (+ colour bars) and panel B
     curves = _lines(fig)
