@@ -8,7 +8,16 @@ import sys
 from collections.abc import Sequence
 
 from . import __version__
+from .commands import CommandError
 from .parameters import ParameterError
+
+#: errors that report bad input, not a bug: printed as one line, exit status 2
+USER_ERRORS: tuple[type[Exception], ...] = (ParameterError, CommandError)
+
+#: file-system errors about a named file (a path given on the command line, or derived from one)
+FILE_ERRORS: tuple[type[OSError], ...] = (
+    FileNotFoundError, FileExistsError, IsADirectoryError, NotADirectoryError, PermissionError,
+)
 
 # sub-command name -> module in gelphase.commands implementing add_parser(subparsers), run(args)
 COMMANDS: dict[str, str] = {}
@@ -42,14 +51,33 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line(message: object) -> str:
+    return " ".join(part.strip() for part in str(message).splitlines() if part.strip())
+
+
+def report_error(command: str, message: object) -> None:
+    """Print ``gelphase <command>: error: <message>`` as one line on stderr."""
+    print(f"gelphase {command}: error: {_one_line(message)}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``gelphase`` console script; returns the exit code."""
+    """Entry point of the ``gelphase`` console script; returns the exit code.
+
+    Bad input (:data:`USER_ERRORS`, and :data:`FILE_ERRORS` that name their file) is reported as
+    one line on stderr with exit status 2; any other exception propagates with its traceback.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         result = args._run(args)
-    except ParameterError as exc:
-        print(f"gelphase {args.command}: error: {exc}", file=sys.stderr)
+    except USER_ERRORS as exc:
+        report_error(args.command, exc)
+        return 2
+    except FILE_ERRORS as exc:
+        if exc.filename is None:
+            raise
+        reason = (exc.strerror or type(exc).__name__).lower()
+        report_error(args.command, f"{exc.filename}: {reason}")
         return 2
     return int(result or 0)
 

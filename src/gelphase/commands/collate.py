@@ -29,8 +29,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     from ..ensembles import collate
+    from ._inputs import sweep_directory
 
-    ds = collate(args.directory, args.output, fields=args.fields, format=args.format)
+    ds = collate(sweep_directory(args.directory), args.output, fields=args.fields,
+                 format=args.format)
     default = "collated.zarr" if args.format == "zarr" else "collated.nc"
     out = args.output or str(Path(args.directory) / default)
     dims = ", ".join(f"{k}={v}" for k, v in ds.sizes.items())

@@ -24,9 +24,9 @@ def run(args: argparse.Namespace) -> int:
 
     matplotlib.use("Agg")
     from ..figures.kymograph import kymograph_figure, profile_figure
-    from ..io import open_run
+    from ._inputs import open_run_file
 
-    ds = open_run(args.file)
+    ds = open_run_file(args.file, ("time", "x", "phi", "sigma"))
     prefix = Path(args.prefix) if args.prefix else Path(args.file).with_suffix("")
     window = tuple(args.window) if args.window else None
     written = []

@@ -42,8 +42,13 @@ def summary(ds: xr.Dataset, path: str = "") -> str:
     return "\n".join(lines)
 
 
-def run(args: argparse.Namespace) -> int:
-    from ..io import open_run
+#: variables :func:`summary` reads
+SUMMARY_VARIABLES = ("time", "mass", "free_energy", "droplet_count", "mean_droplet_size",
+                     "pattern_length")
 
-    print(summary(open_run(args.file), args.file))
+
+def run(args: argparse.Namespace) -> int:
+    from ._inputs import open_run_file
+
+    print(summary(open_run_file(args.file, SUMMARY_VARIABLES), args.file))
     return 0

@@ -24,6 +24,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     from ..ensembles import sweep_status
+    from ._inputs import sweep_directory
 
-    print(sweep_status(args.directory).summary(runs=args.runs))
+    print(sweep_status(sweep_directory(args.directory)).summary(runs=args.runs))
     return 0
