@@ -5,27 +5,10 @@ import pytest
 from gelphase.cli import main
 from gelphase.io import open_run
 
-RUN = """
-[parameters]
-phi_mean = 0.4
-chi = 3.0
-G = 0.01
-K = 0.01
-ell = 2.0
-[grid]
-L = 50.0
-[time]
-t_end = 1000.0
-[initial]
-seed = 4
-"""
 
-
-def test_simulate_show_plot(tmp_path, capsys):
-    cfg = tmp_path / "run.toml"
-    cfg.write_text(RUN)
+def test_simulate_show_plot(tmp_path, capsys, run_file):
     out = tmp_path / "run.nc"
-    assert main(["simulate", str(cfg), "-o", str(out), "--chi", "2.8"]) == 0
+    assert main(["simulate", str(run_file), "-o", str(out), "--chi", "2.8"]) == 0
     printed = capsys.readouterr().out
     assert "[complete]" in printed and "chi=2.8" in printed
     ds = open_run(out)
@@ -55,11 +38,9 @@ def test_simulate_from_flags_only(tmp_path, capsys):
         (["--rtol", "0"], "solver.rtol = 0.0: input should be greater than 0"),
     ],
 )
-def test_simulate_bad_flags(tmp_path, capsys, extra, message):
-    cfg = tmp_path / "run.toml"
-    cfg.write_text(RUN)
+def test_simulate_bad_flags(tmp_path, capsys, run_file, extra, message):
     out = tmp_path / "bad.nc"
-    assert main(["simulate", str(cfg), "-o", str(out), *extra]) == 2
+    assert main(["simulate", str(run_file), "-o", str(out), *extra]) == 2
     assert message in capsys.readouterr().err
     assert not out.exists()
 

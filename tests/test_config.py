@@ -54,15 +54,12 @@ def test_bad_config_messages(data, message):
     assert str(err.value).startswith(message), str(err.value)
 
 
-def test_overrides_replace_file_values(tmp_path):
-    path = tmp_path / "run.toml"
-    path.write_text(
-        '[parameters]\nphi_mean = 0.4\nchi = 3.0\n[grid]\nL = 50.0\n[time]\nt_end = 100.0\n'
-    )
-    cfg = load_run_config(path, {"parameters": {"chi": 2.5}, "grid": {"dx": 0.25}})
+def test_overrides_replace_file_values(run_file):
+    cfg = load_run_config(run_file, {"parameters": {"chi": 2.5}, "grid": {"dx": 0.25}})
     assert cfg.params.chi == 2.5 and cfg.grid.dx == 0.25 and cfg.grid.L == 50.0
+    assert cfg.params.G == 0.01 and cfg.initial.seed == 4
     kwargs = cfg.simulation_kwargs()
-    assert kwargs["times"][-1] == pytest.approx(100.0)
+    assert kwargs["times"][-1] == pytest.approx(1000.0)
 
 
 def test_file_errors(tmp_path):
