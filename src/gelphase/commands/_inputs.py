@@ -54,9 +54,9 @@ def sweep_directory(path: str | os.PathLike) -> Path:
     """``path`` if it is a readable sweep directory (holding ``sweep.json``), else a CommandError."""
     p = Path(path)
     if not p.exists():
-        raise CommandError(f"{p}: no such directory")
+        raise CommandError(f"{p} is not a sweep directory (no such directory)")
     if not p.is_dir():
-        raise CommandError(f"{p}: not a directory (give a sweep directory written by gelphase sweep)")
+        raise CommandError(f"{p} is not a sweep directory (it is a file, not a directory)")
     spec = p / "sweep.json"
     if not spec.is_file():
         raise CommandError(f"{p} is not a sweep directory (no sweep.json)")
