@@ -308,7 +308,7 @@ def test_failed_runs_are_recorded_and_do_not_stop_the_sweep(tmp_path, monkeypatc
 
 
 def test_other_errors_are_recorded_and_retried_by_the_next_sweep(tmp_path, monkeypatch, capsys):
-    import gelphase.ensembles as ens
+    import gelphase.ensembles.run as ens
 
     original = ens._SweepRun.run
 

@@ -82,9 +82,11 @@ def test_steady_state_errors():
 
 
 def test_resample_and_shift_round_trip():
+    from gelphase.patterns.model import _resample_periodic
+
     phi = pt.initial_guess(PAPER, 20.0, 40)
-    there = pt._resample_periodic(phi, 64, 0.125)
-    back = pt._resample_periodic(there, 40, -0.125)
+    there = _resample_periodic(phi, 64, 0.125)
+    back = _resample_periodic(there, 40, -0.125)
     assert np.max(np.abs(back - phi)) < 1e-3
 
 
@@ -320,9 +322,10 @@ def test_cli_pattern_errors(capsys):
 # ------------------------------------------------------------------------- figure
 def test_pattern_selection_figure_with_and_without_sweeps():
     from gelphase.figures import patterns as fp
+    from gelphase.patterns.selection import pattern_selection_data
 
-    data = fp.pattern_selection_data(G=[0.05, 0.2], periods=(5.0, 40.0), n=8, n_q=2,
-                                     equilibrium_bounds=(5.0, 60.0))
+    data = pattern_selection_data(G=[0.05, 0.2], periods=(5.0, 40.0), n=8, n_q=2,
+                                  equilibrium_bounds=(5.0, 60.0))
     assert set(data.data_vars) >= {"period_eq", "band_lower", "band_upper", "fastest_wavelength"}
     assert np.all(data.band_lower < data.period_eq) and np.all(data.period_eq < data.band_upper)
     assert np.all(data.fastest_wavelength < data.band_lower)

@@ -206,18 +206,19 @@ def test_second_reproduce_recomputes_nothing(tmp_path):
 
 def test_pattern_data_are_cached(tmp_path, monkeypatch):
     calls = []
-    import gelphase.figures.patterns as fp
+    import gelphase.patterns.selection as selection
+    from gelphase.reproduce.driver import _pattern_data
 
-    real = fp.pattern_selection_data
+    real = selection.pattern_selection_data
 
     def counting(*args, **kwargs):
         calls.append(1)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(fp, "pattern_selection_data", counting)
+    monkeypatch.setattr(selection, "pattern_selection_data", counting)
     path = tmp_path / "p.nc"
-    a = rp._pattern_data(TINY, "A", path, log=lambda s: None)
-    b = rp._pattern_data(TINY, "A", path, log=lambda s: None)
+    a = _pattern_data(TINY, "A", path, log=lambda s: None)
+    b = _pattern_data(TINY, "A", path, log=lambda s: None)
     assert len(calls) == 1
     np.testing.assert_allclose(a["band_lower"], b["band_lower"])
 

@@ -1,4 +1,8 @@
-"""``gelphase pattern-scan``: branches of steady patterns over a range of periods."""
+"""``gelphase pattern-scan``: branches of steady patterns over a range of periods.
+
+Parses the options, calls :func:`gelphase.patterns.scan.period_scan` and prints (or writes) its
+result: a table, JSON, a netCDF file or a plot.
+"""
 
 from __future__ import annotations
 
@@ -11,7 +15,7 @@ import numpy as np
 
 from .pattern import add_model_arguments, model_parameters
 
-__all__ = ["add_parser", "run", "scan"]
+__all__ = ["add_parser", "run"]
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -40,49 +44,6 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="FILE", default=None,
                    help="plot energy per length and growth rate against the period to FILE")
     return p
-
-
-def scan(params, periods, *, dx: float = 0.5, n_q: int = 8, tol: float = 1e-9,
-         branch: bool = True) -> dict[str, Any]:
-    """Compute the scan: ``{"band", "table", "folds", "equilibrium", "branch_end_reason"}``."""
-    from .. import patterns as pt
-
-    lam = np.asarray(periods, dtype=float)
-    band = pt.stable_band(params, lam, dx=dx, n_q=n_q, tol=tol, refine=6)
-    samples = {float(p): (s, g, ok) for p, s, g, ok in
-               zip(band.periods, band.states, band.max_growth, band.stable)}
-    table = []
-    for p in lam:
-        state, growth, ok = samples[float(p)]
-        row: dict[str, Any] = {"period": float(p), "found": state is not None}
-        if state is not None:
-            row.update(n_points=state.n_points, dx=state.dx, energy_density=state.energy_density,
-                       amplitude=state.amplitude, phi_min=state.phi_min, phi_max=state.phi_max,
-                       residual=state.residual, max_growth=float(growth), stable=bool(ok))
-        table.append(row)
-    result: dict[str, Any] = {"band": band, "table": table, "folds": [], "equilibrium": None,
-                              "branch_end_reason": None}
-    if branch:
-        try:
-            br = pt.period_branch(params, (float(lam.min()), float(lam.max())), dx=dx)
-            folds: list[float] = []
-            for f in br.folds:  # a branch may pass the same fold twice (e.g. on a closed loop)
-                if all(abs(f.value - v) > 1e-6 * abs(v) for v in folds):
-                    folds.append(float(f.value))
-            result["folds"] = folds
-            result["branch_end_reason"] = br.end_reason
-        except pt.PatternError as exc:
-            result["branch_end_reason"] = str(exc)
-    if pt.is_energy_consistent(params):
-        found = [(r["energy_density"], r["period"]) for r in table if r["found"]]
-        if len(found) >= 3:
-            k = int(np.argmin([e for e, _ in found]))
-            if 0 < k < len(found) - 1:
-                start = samples[found[k][1]][0]
-                eq = pt.equilibrium_period(params, dx=dx, start=start,
-                                           bounds=(float(lam.min()), float(lam.max())))
-                result["equilibrium"] = eq if eq.found else None
-    return result
 
 
 def _num(x: Any) -> Any:
@@ -233,8 +194,10 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(f"--periods {p0:g} {p1:g}: need 0 < P0 < P1")
     if args.n < 2:
         raise ParameterError(f"--n {args.n}: need at least 2 periods")
+    from ..patterns.scan import period_scan
+
     periods = np.linspace(p0, p1, args.n) if args.linear else np.geomspace(p0, p1, args.n)
-    result = scan(params, periods, dx=args.dx, n_q=args.n_q, tol=args.tol, branch=args.branch)
+    result = period_scan(params, periods, dx=args.dx, n_q=args.n_q, tol=args.tol, branch=args.branch)
     if args.json:
         print(json.dumps(_json(params, result), allow_nan=False))
     else:

@@ -26,8 +26,6 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-import json
-
 import matplotlib as mpl
 import numpy as np
 import xarray as xr
@@ -93,27 +91,6 @@ def _mean_std(ds: xr.Dataset, name: str) -> tuple[np.ndarray, np.ndarray]:
     return mean, np.nan_to_num(std)
 
 
-def linearly_unstable(ds: xr.Dataset, flux: str = "A", chi: float | None = None) -> np.ndarray:
-    """Mask over ``ds["G"]``: True where the homogeneous state is linearly unstable.
-
-    Where it is stable the initial noise decays, and the few 'droplets' that the threshold
-    still finds in it are no pattern; such points are left out of L_patt.
-    """
-    from .. import stability as st
-    from ..parameters import Parameters
-
-    sweep = json.loads(ds.attrs.get("sweep", "{}"))
-    base = dict(sweep.get("parameters", {}))
-    if chi is None:
-        chi = float(ds["chi"]) if "chi" in ds.coords and ds["chi"].ndim == 0 else float(base.get("chi", 3.0))
-    out = []
-    for g in np.asarray(ds["G"], float):
-        p = Parameters(phi_mean=float(base.get("phi_mean", 0.4)), chi=chi, G=g, K=g,
-                       ell=float(base.get("ell", 2.0)), flux=flux)
-        out.append(float(st.most_unstable_wavenumber(p)[1]) > 0)
-    return np.array(out, bool)
-
-
 def lpatt_table(coarsening: xr.Dataset, flux: str = "A", chi: float = 3.0) -> xr.Dataset:
     """Mean and standard deviation of L_patt at t_end against G = K (for the pattern figure).
 
@@ -125,7 +102,9 @@ def lpatt_table(coarsening: xr.Dataset, flux: str = "A", chi: float = 3.0) -> xr
     ds = ds.isel(time=-1)
     mean, std = _mean_std(ds, "pattern_length")
     if "sweep" in ds.attrs:
-        keep = linearly_unstable(ds, flux, chi)
+        from ..reproduce.points import linearly_unstable
+
+        keep = linearly_unstable(ds, flux)  # the parameters of the selected points
         mean, std = np.where(keep, mean, np.nan), np.where(keep, std, np.nan)
     return xr.Dataset({"L_patt_mean": ("G", mean), "L_patt_std": ("G", std)},
                       coords={"G": np.asarray(ds["G"], float)})
@@ -306,7 +285,9 @@ def figure8(coarsening: xr.Dataset, flux: str = "A", chi: float = 3.0) -> Figure
             mean, std = _mean_std(d, "pattern_length")
             ok = np.isfinite(mean) & (mean > 0)
             if "sweep" in ds.attrs:
-                ok &= linearly_unstable(d, flux, float(c))
+                from ..reproduce.points import linearly_unstable
+
+                ok &= linearly_unstable(d, flux)
             ax_b.errorbar(np.asarray(d["G"], float)[ok], mean[ok], yerr=std[ok], fmt="o-",
                           color=colour, ms=3.5, capsize=2, label=rf"$\chi = {c:g}$")
         # reference slope of equilibrium theory

@@ -1,0 +1,104 @@
+"""The cost model: estimated core time and disk space of the runs still to do.
+
+One run's wall time is scaled from the benchmark problems of ``benchmarks/RESULTS.md``
+(:func:`run_cost`); :func:`estimate_cost` sums it over the runs of a set of sweeps that are not
+done yet in a directory, :func:`format_estimate` tabulates it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from .. import ensembles
+
+__all__ = ["B1_SECONDS", "T_EXPONENT", "run_cost", "CostEstimate", "estimate_cost",
+           "format_estimate"]
+
+
+#: measured cost of reference problem B1 (L = 1000, dx = 0.5, ell = 2, t = 1e5), seconds
+B1_SECONDS = 2.0
+
+
+#: exponent of the growth of the cost with t_end (fits B1 and P1 of benchmarks/RESULTS.md:
+#: P1, L = 2e4 to t = 1e8, takes ~5-10 minutes)
+T_EXPONENT = 0.3
+
+
+def run_cost(params: Mapping[str, Any], L: float, dx: float, t_end: float) -> float:
+    """Estimated wall time (s, one core) of one run, scaled from the benchmark problems.
+
+    ``B1_SECONDS * (L / 1000) * (0.5 / dx)**1.5 * (t_end / 1e5)**0.3``, times 0.6 for local
+    elasticity (fewer fields) and 2 for very soft networks (G < 1e-3, long coarsening). For
+    P1 (L = 2e4, t = 1e8) this gives ~5 minutes, the lower end of the measured 5-10 minutes.
+    """
+    cost = B1_SECONDS * (L / 1000.0) * (0.5 / dx) ** 1.5 * (max(t_end, 1e3) / 1e5) ** T_EXPONENT
+    if float(params.get("ell", 0.0)) == 0.0:
+        cost *= 0.6
+    if float(params.get("G", 0.0)) < 1e-3:
+        cost *= 2.0
+    return cost
+
+
+@dataclasses.dataclass
+class CostEstimate:
+    """Estimated cost of a set of sweeps (runs not yet done only)."""
+
+    runs: dict[str, int]
+    pending: dict[str, int]
+    core_seconds: dict[str, float]
+    disk_bytes: dict[str, float]
+
+    @property
+    def total_core_seconds(self) -> float:
+        return float(sum(self.core_seconds.values()))
+
+    def wall_seconds(self, workers: int) -> float:
+        return self.total_core_seconds / max(1, workers)
+
+
+def estimate_cost(specs: Mapping[str, ensembles.SweepSpec], directory: str | os.PathLike | None = None
+                  ) -> CostEstimate:
+    """Core-seconds and disk space of the runs of ``specs`` that are not done yet in ``directory``."""
+    runs, pending, seconds, disk = {}, {}, {}, {}
+    for name, spec in specs.items():
+        n_t = spec.output_times().size
+        N = spec.grid.L / spec.grid.dx
+        ft = spec.time.field_times
+        rows = n_t if ft == "all" else len(ft) + 1
+        runs[name] = spec.n_runs
+        pending[name] = 0
+        seconds[name] = 0.0
+        disk[name] = 0.0
+        for task in (spec.tasks(Path(directory) / name) if directory is not None else spec.tasks(".")):
+            if directory is not None and ensembles.inspect_run(task.output, seed=task.seed,
+                                                               n_times=task.n_times).done:
+                continue
+            pending[name] += 1
+            seconds[name] += run_cost(task.parameters, spec.grid.L, spec.grid.dx, spec.time.t_end or 1e5)
+            disk[name] += 2 * 8 * N * rows + 64 * n_t
+    return CostEstimate(runs, pending, seconds, disk)
+
+
+def _human_time(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.1f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+def format_estimate(est: CostEstimate, workers: int) -> str:
+    """A table of runs, pending runs, core time and disk space per sweep."""
+    lines = [f"{'sweep':<20} {'runs':>6} {'to do':>6} {'core time':>10} {'disk':>9}"]
+    for name in est.runs:
+        lines.append(f"{name:<20} {est.runs[name]:>6} {est.pending[name]:>6} "
+                     f"{_human_time(est.core_seconds[name]):>10} {est.disk_bytes[name] / 1e6:>7.0f} MB")
+    lines.append(f"total: {sum(est.pending.values())} runs to do, "
+                 f"{_human_time(est.total_core_seconds)} of core time, "
+                 f"~{_human_time(est.wall_seconds(workers))} on {workers} worker(s) "
+                 f"(estimated from benchmarks/RESULTS.md: B1 ~{B1_SECONDS:g} s, P1 ~5-10 min)")
+    return "\n".join(lines)

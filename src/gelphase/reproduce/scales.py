@@ -1,0 +1,128 @@
+"""The reproduction scales: :class:`Scale` and :data:`SCALES` (``demo``, ``medium``, ``paper``).
+
+Each scale fixes the domain lengths, grid, final time, realisations and the parameter lists of
+every figure; :mod:`~gelphase.reproduce.sweeps` turns a scale into sweeps.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+__all__ = ["Scale", "SCALES"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Scale:
+    """Sizes and parameter lists of one reproduction scale.
+
+    Attributes
+    ----------
+    name : str
+        ``"demo"``, ``"medium"`` or ``"paper"``.
+    L_local, L_nonlocal : float
+        Domain lengths of figure 4 (ell = 0) and of figures 6-8 (ell > 0).
+    dx : float
+        Grid spacing (the paper's 0.5).
+    t_end : float
+        Final time of every run.
+    per_decade : int
+        Output times per decade (log-spaced from t = 1).
+    realisations : int
+        Realisations per parameter point of the ensemble sweeps (figures 4B and 8).
+    G_counts : tuple of float
+        G = K of figure 4B.
+    G_kymograph_local : tuple of float
+        G = K of figure 4A (soft and stiff network).
+    ell_profiles : tuple of float
+        ell of figure 6.
+    G_kymograph_nonlocal : tuple of float
+        G = K of figure 7.
+    G_coarsening : tuple of float
+        G = K of figure 8 (dark to light).
+    chi_coarsening : tuple of float
+        chi of figure 8B (chi = 3 is figure 8A).
+    window_local, window_nonlocal : float
+        Width of the part of the domain shown in kymographs and profiles.
+    G_checks : tuple of float
+        G = K (a subset of ``G_coarsening``) of the domain-size and resolution checks.
+    check_realisations : int
+        Realisations per point of the checks.
+    pattern_G : tuple of float
+        G = K of the pattern-selection computation (a subset of ``G_coarsening``).
+    pattern_dx, pattern_n : float, int
+        Grid spacing and number of sampled periods of the pattern-selection computation.
+    limits : str
+        What this scale cannot show, for the report.
+    """
+
+    name: str
+    L_local: float
+    L_nonlocal: float
+    dx: float
+    t_end: float
+    per_decade: int
+    realisations: int
+    G_counts: tuple[float, ...]
+    G_kymograph_local: tuple[float, ...]
+    ell_profiles: tuple[float, ...]
+    G_kymograph_nonlocal: tuple[float, ...]
+    G_coarsening: tuple[float, ...]
+    chi_coarsening: tuple[float, ...]
+    window_local: float
+    window_nonlocal: float
+    G_checks: tuple[float, ...]
+    check_realisations: int
+    pattern_G: tuple[float, ...]
+    pattern_dx: float
+    pattern_n: int
+    limits: str = ""
+
+    def describe(self) -> str:
+        """One paragraph listing the sizes."""
+        return (f"scale {self.name!r}: L = {self.L_local:g} (figure 4), {self.L_nonlocal:g} "
+                f"(figures 6-8), dx = {self.dx:g}, t_end = {self.t_end:g}, "
+                f"{self.realisations} realisations per point (checks: {self.check_realisations}), "
+                f"G = K of figure 8: {', '.join(f'{g:g}' for g in self.G_coarsening)}; "
+                f"chi: {', '.join(f'{c:g}' for c in self.chi_coarsening)}")
+
+
+_PAPER_G = (1e-4, 3e-4, 1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3)
+
+
+SCALES: dict[str, Scale] = {
+    "demo": Scale(
+        name="demo", L_local=1000.0, L_nonlocal=500.0, dx=0.5, t_end=1e6, per_decade=5,
+        realisations=3, G_counts=(0.0, 0.01, 0.02), G_kymograph_local=(0.01, 0.035),
+        ell_profiles=(0.0, 1.0, 5.0), G_kymograph_nonlocal=(0.001, 0.01, 0.1),
+        G_coarsening=(1e-4, 1e-3, 0.01, 0.03, 0.1, 0.3), chi_coarsening=(2.5, 3.0, 3.5),
+        window_local=400.0, window_nonlocal=200.0, G_checks=(0.01, 0.1), check_realisations=3,
+        pattern_G=(1e-3, 0.01, 0.03, 0.1, 0.3), pattern_dx=1.0, pattern_n=10,
+        limits=("domains 10-40x shorter than the paper's, t_end = 1e6 instead of 1e8 and 3 "
+                "realisations instead of 100: every verdict is indicative only; ensemble "
+                "standard deviations rest on 3 runs, and the pattern-selection data use a "
+                "coarse grid (dx = 1)"),
+    ),
+    "medium": Scale(
+        name="medium", L_local=2000.0, L_nonlocal=2000.0, dx=0.5, t_end=1e7, per_decade=10,
+        realisations=8, G_counts=(0.0, 0.01, 0.02), G_kymograph_local=(0.01, 0.035),
+        ell_profiles=(0.0, 1.0, 5.0), G_kymograph_nonlocal=(0.001, 0.01, 0.1),
+        G_coarsening=(1e-4, 1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3), chi_coarsening=(2.5, 3.0, 3.5),
+        window_local=500.0, window_nonlocal=300.0, G_checks=(0.01, 0.1), check_realisations=8,
+        pattern_G=(1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3), pattern_dx=0.5, pattern_n=16,
+        limits=("domains 5-10x shorter than the paper's, t_end = 1e7 instead of 1e8 and 8 "
+                "realisations instead of 100: trends are resolved, error bars are wide"),
+    ),
+    "paper": Scale(
+        name="paper", L_local=1e4, L_nonlocal=2e4, dx=0.5, t_end=1e8, per_decade=10,
+        realisations=100, G_counts=(0.0, 0.01, 0.02), G_kymograph_local=(0.01, 0.035),
+        ell_profiles=(0.0, 1.0, 5.0), G_kymograph_nonlocal=(0.001, 0.01, 0.1),
+        G_coarsening=_PAPER_G, chi_coarsening=(2.5, 3.0, 3.5),
+        window_local=1000.0, window_nonlocal=500.0, G_checks=(0.01, 0.1), check_realisations=20,
+        pattern_G=tuple(float(g) for g in np.geomspace(1e-4, 0.3, 15)), pattern_dx=0.5,
+        pattern_n=24,
+        limits=("the paper's sizes; the G = K and chi lists of figures 7 and 8 are not stated "
+                "in the paper and are gelphase's choice"),
+    ),
+}
