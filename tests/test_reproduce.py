@@ -165,27 +165,210 @@ def test_failing_claim_is_stated_in_the_report(tmp_path):
     assert "**not supported**" in line
 
 
-# ----------------------------------------------------------------------------- sweeps and cost
-def test_sweep_specs_cover_the_figures():
-    specs = rp.sweep_specs(rp.SCALES["paper"], flux=("A", "B"))
-    assert specs["fig4_counts"].grid.L == 1e4 and specs["fig8_coarsening"].grid.L == 2e4
-    assert specs["fig8_coarsening"].realisations == 100 and specs["fig8_coarsening"].time.t_end == 1e8
-    assert specs["fig4_kymographs"].axes["flux"] == ["A", "B"]
-    assert specs["check_resolution"].grid.dx == 0.25
-    assert specs["check_domain_size"].grid.L == 4e4
-    assert rp.sweeps_for([2, 3, 5]) == []
-    assert rp.sweeps_for([9]) == ["fig8_coarsening"]
+# ----------------------------------------------------------------------------- deciding numbers
+def test_report_names_each_deciding_number(tmp_path):
+    import html
+
+    falling = [[_series(100, 20), _series(110, 22)], [_series(80, 15), _series(90, 18)]]
+    arrested = [[[_series(100, 40, arrest_at=4)] * 2 for _ in range(3)]]
+    claims = rp.evaluate_claims({"fig4_counts": _collated([0.0, 0.01], falling),
+                                 "fig8_coarsening": _collated([1e-3, 0.01, 0.1], arrested, chi=[3.0])})
+    numbered = [c for c in claims if np.isfinite(c.value)]
+    assert {c.key for c in numbered} >= {"local_coarsening", "local_stiffness", "nonlocal_arrest",
+                                         "lpatt_stiffness", "kstar_patterned_A"}
+    assert all(c.quantity and c.meaning for c in numbered)
+    by_key = {c.key: c for c in claims}
+    kstar = by_key["kstar_patterned_A"]
+    assert kstar.deciding_number() == f"k*_min = {kstar.value:.3g}"
+    drop = by_key["local_coarsening"]
+    assert drop.unit == "%" and drop.deciding_number() == f"count drop = {100 * drop.value:.3g} %"
+    arrest = by_key["nonlocal_arrest"]
+    assert arrest.deciding_number().startswith("t_arrest = ") and "G = K = 0.01" in arrest.meaning
+    assert by_key["domain_size"].deciding_number() == "-"  # not computed: no number
+
+    md, htm = rp.write_report(tmp_path, claims)
+    text, page = md.read_text(), htm.read_text()
+    assert "| # | claim | verdict | deciding number | what it is |" in text
+    for i, c in enumerate(claims, 1):
+        row = next(line for line in text.splitlines() if line.startswith(f"| {i} |"))
+        cells = [cell.strip() for cell in row.strip("|").split("|")]
+        if np.isfinite(c.value):
+            assert cells[3] == f"`{c.deciding_number()}`" and cells[4] == c.meaning
+            assert (f"<td>{html.escape(c.deciding_number())}</td>"
+                    f"<td>{html.escape(c.meaning)}</td>") in page
+        else:
+            assert cells[3] == "-"
+    assert "<th>deciding number</th><th>what it is</th>" in page
+    assert f"*Deciding number:* `{arrest.deciding_number()}` ({arrest.meaning})" in text
 
 
-def test_cost_estimate_matches_benchmarks():
-    p1 = rp.run_cost({"ell": 2.0, "G": 0.01}, 2e4, 0.5, 1e8)
-    assert 4 * 60 < p1 < 10 * 60
-    assert rp.run_cost({"ell": 2.0, "G": 0.01}, 1000, 0.5, 1e5) == pytest.approx(rp.B1_SECONDS)
-    est = rp.estimate_cost(rp.sweep_specs(rp.SCALES["medium"]))
-    assert est.wall_seconds(2) < 3600
-    est = rp.estimate_cost(rp.sweep_specs(rp.SCALES["demo"]))
-    assert est.wall_seconds(2) < 150
-    assert "total:" in rp.format_estimate(est, 2)
+# ----------------------------------------------------------------------------- linear stability mask
+def _sweep_attrs(ds, parameters, axes):
+    import json
+
+    ds.attrs["sweep"] = json.dumps({"parameters": parameters, "axes": axes,
+                                    "grid": {"L": 1000.0, "dx": 0.5}})
+    return ds
+
+
+def test_linearly_unstable_uses_the_full_parameters_of_the_sweep():
+    from gelphase import stability as st
+    from gelphase.figures import paper as pf
+    from gelphase.parameters import Parameters
+
+    def unstable(**kw):
+        return float(st.most_unstable_wavenumber(Parameters(**kw))[1]) > 0
+
+    G = [1e-3, 1e-2, 0.1]
+    counts = [[np.full(5, 50.0)] * 2 for _ in G]
+    # a sweep over G alone, with a stiff bulk modulus K = 1 from the base parameters
+    ds = _sweep_attrs(_collated(G, counts), {"phi_mean": 0.4, "chi": 2.5, "ell": 2.0, "K": 1.0},
+                      {"G": G})
+    expected = [unstable(phi_mean=0.4, chi=2.5, ell=2.0, G=g, K=1.0) for g in G]
+    assert expected == [False] * 3
+    assert list(rp.linearly_unstable(ds, "A")) == expected
+    # with K = G instead (what phi_mean, chi, ell and G alone would give) all of them grow
+    assert all(unstable(phi_mean=0.4, chi=2.5, ell=2.0, G=g, K=g) for g in G)
+    # so no point has a pattern: L_patt is masked in the claim and in the figure's table
+    assert rp.check_lpatt_stiffness(ds).verdict == rp.INCONCLUSIVE
+    assert np.isnan(pf.lpatt_table(ds)["L_patt_mean"]).all()
+
+    # a tied axis "G=K" (K a coordinate along G) with chi and flux selected, phi0 and the stress
+    # law from the base: at G = K = 0.1, phi0 = 0.6 only the variational stress is unstable,
+    # and with phi0 = 1 both are
+    verdicts = {}
+    for stress in ("paper", "variational"):
+        ds = _collated([0.1], [[np.full(5, 50.0)] * 2]).assign_coords(K=("G", [0.1]), chi=2.5,
+                                                                     flux="A")
+        ds = _sweep_attrs(ds, {"phi_mean": 0.4, "ell": 2.0, "phi0": 0.6, "stress": stress},
+                          {"flux": ["A", "B"], "chi": [2.5], "G=K": [0.1]})
+        (p,) = rp.point_parameters(ds)
+        assert p == Parameters(phi_mean=0.4, chi=2.5, G=0.1, K=0.1, ell=2.0, phi0=0.6, flux="A",
+                               stress=stress)
+        verdicts[stress] = bool(rp.linearly_unstable(ds)[0])
+        assert verdicts[stress] == unstable(**p.to_dict())
+        assert unstable(**p.replace(phi0=1.0).to_dict())
+        assert bool(rp.linearly_unstable(ds, "B")[0]) == unstable(**p.replace(flux="B").to_dict())
+    assert verdicts == {"paper": False, "variational": True}
+    # without any description of the model nothing is masked
+    assert rp.linearly_unstable(_collated(G, counts)).all()
+
+
+# ----------------------------------------------------------------------------- scales and sweeps
+@pytest.mark.parametrize("name", ["demo", "medium", "paper"])
+def test_each_scale_has_the_sweeps_its_figures_and_claims_need(name):
+    from gelphase.ensembles import point_id
+
+    scale = rp.SCALES[name]
+    specs = rp.sweep_specs(scale, flux=("A", "B"))
+    assert set(rp.sweeps_for(rp.ALL_FIGURES)) == set(specs)
+    assert set().union(*rp.FIGURE_SWEEPS.values()) == set(specs)
+
+    def values(spec, axis):
+        return [float(v) for v in spec.axes[axis]]
+
+    kym = specs["fig4_kymographs"]
+    assert kym.axes["flux"] == ["A", "B"] and kym.time.field_times == "all"
+    assert any(np.isclose(g, 0.035) for g in values(kym, "G=K"))  # the stiff case of check_flux_forms
+    counts = specs["fig4_counts"]
+    assert counts.parameters["ell"] == 0.0 and len(values(counts, "G=K")) >= 2
+    assert counts.realisations >= 2
+    ells = values(specs["fig6_profiles"], "ell")
+    assert 0.0 in ells and max(ells) > 0.0
+    assert specs["fig7_kymographs"].time.field_times == "all"
+    fig8 = specs["fig8_coarsening"]
+    chis = values(fig8, "chi")
+    assert 3.0 in chis and len(chis) >= 2 and fig8.realisations >= 2
+    assert 0.01 in values(fig8, "G=K")  # the reference modulus of check_nonlocal_arrest
+    # the checks repeat points of figure 8 (same point ids) at 2L or dx/2, to the same end time
+    fig8_points = {p.id for p in fig8.points()}
+    for check in ("check_domain_size", "check_resolution"):
+        points = {p.id for p in specs[check].points()}
+        assert points and points <= fig8_points, check
+        assert specs[check].time.t_end == fig8.time.t_end
+        assert np.array_equal(specs[check].output_times(), fig8.output_times())
+    assert specs["check_domain_size"].grid.L == 2 * fig8.grid.L
+    assert specs["check_resolution"].grid.dx == fig8.grid.dx / 2
+    assert specs["check_resolution"].grid.L == fig8.grid.L
+    for spec in specs.values():
+        assert all(point_id(p.parameters) == p.id for p in spec.points())
+    assert scale.window_local <= scale.L_local and scale.window_nonlocal <= scale.L_nonlocal
+
+
+@pytest.mark.parametrize("name", [
+    "demo", "medium",
+    pytest.param("paper", marks=pytest.mark.xfail(
+        strict=True, reason="the paper scale's pattern_G (15 log-spaced moduli) shares only its "
+        "end points with G_coarsening, so check_pattern_selection compares two moduli"))])
+def test_pattern_moduli_are_simulated_moduli(name):
+    scale = rp.SCALES[name]
+    simulated = np.asarray(scale.G_coarsening)
+    assert all(np.isclose(simulated, g, rtol=1e-6).any() for g in scale.pattern_G)
+
+
+# ----------------------------------------------------------------------------- cost model
+def _with(spec, **changes):
+    from gelphase.ensembles import parse_sweep
+
+    data = spec.model_dump(mode="json")
+    for path, value in changes.items():
+        table, key = path.split("__")
+        data[table][key] = value
+    return parse_sweep(data)
+
+
+def test_cost_is_linear_in_runs_and_domain_and_grows_with_resolution_and_time():
+    spec = rp.sweep_specs(rp.SCALES["demo"])["fig8_coarsening"]
+
+    def cost(s):
+        est = rp.estimate_cost({"s": s})
+        return est.core_seconds["s"], est.disk_bytes["s"]
+
+    base_time, base_disk = cost(spec)
+    assert base_time > 0 and base_disk > 0
+    more = _with(spec, sweep__realisations=2 * spec.realisations)
+    assert cost(more) == pytest.approx((2 * base_time, 2 * base_disk), rel=1e-12)
+    longer = _with(spec, grid__L=2 * spec.grid.L)
+    assert cost(longer)[0] == pytest.approx(2 * base_time, rel=1e-12)
+    assert 1.5 * base_disk < cost(longer)[1] <= 2 * base_disk  # fields ~ L, plus the series
+    assert cost(_with(spec, grid__dx=spec.grid.dx / 2))[0] > 2 * base_time  # twice the points, smaller steps
+    assert cost(_with(spec, time__t_end=10 * spec.time.t_end))[0] > base_time
+    est = rp.estimate_cost({"a": spec, "b": more})
+    assert est.total_core_seconds == pytest.approx(3 * base_time)
+    assert est.wall_seconds(3) == pytest.approx(base_time)
+
+
+def test_cost_grows_from_demo_to_medium_to_paper():
+    est = [rp.estimate_cost(rp.sweep_specs(rp.SCALES[name])) for name in ("demo", "medium", "paper")]
+    seconds = [e.total_core_seconds for e in est]
+    disk = [sum(e.disk_bytes.values()) for e in est]
+    runs = [sum(e.runs.values()) for e in est]
+    assert seconds[0] < seconds[1] < seconds[2]
+    assert disk[0] < disk[1] < disk[2]
+    assert runs[0] < runs[1] < runs[2]
+    assert "total:" in rp.format_estimate(est[0], 2)
+
+
+def test_cost_model_against_a_measured_sweep(tmp_path):
+    """The estimate of a small sweep agrees with its measured integration time within a factor
+    of 5, and once its runs are on disk nothing is left to estimate."""
+    from gelphase.ensembles import collate, parse_sweep, run_sweep
+
+    spec = parse_sweep({
+        "sweep": {"name": "s", "realisations": 2, "seed": 7},
+        "parameters": {"phi_mean": 0.4, "chi": 3.0, "ell": 2.0},
+        "axes": {"G=K": [0.01]},
+        "grid": {"L": 400.0, "dx": 0.5},
+        "time": {"t_end": 1e4, "per_decade": 2},
+    })
+    predicted = rp.estimate_cost({"s": spec}, tmp_path)
+    assert predicted.pending["s"] == 2
+    status = run_sweep(spec, tmp_path / "s", serial=True, progress=False)
+    assert status.complete == 2
+    measured = float(collate(tmp_path / "s", write=False)["wall_time"].sum())
+    assert 0.2 < measured / predicted.core_seconds["s"] < 5.0
+    after = rp.estimate_cost({"s": spec}, tmp_path)
+    assert after.pending["s"] == 0 and after.core_seconds["s"] == 0.0 and after.runs["s"] == 2
 
 
 def test_second_reproduce_recomputes_nothing(tmp_path):
