@@ -263,6 +263,8 @@ def test_each_scale_has_the_sweeps_its_figures_and_claims_need(name):
     specs = rp.sweep_specs(scale, flux=("A", "B"))
     assert set(rp.sweeps_for(rp.ALL_FIGURES)) == set(specs)
     assert set().union(*rp.FIGURE_SWEEPS.values()) == set(specs)
+    assert rp.sweeps_for([2, 3, 5]) == []  # linear stability only: nothing to simulate
+    assert "fig8_coarsening" in rp.sweeps_for([9])  # the simulated L_patt of figure 9
 
     def values(spec, axis):
         return [float(v) for v in spec.axes[axis]]

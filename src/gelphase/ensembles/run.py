@@ -30,7 +30,7 @@ from ..simulation import Simulation, SimulationError
 __all__ = ["ANALYSIS_NAMES", "RunTask", "RunState", "inspect_run", "run_one", "run_logs"]
 
 
-#: time series of each run that :func:`collate` gathers
+#: time series of each run that :func:`~gelphase.ensembles.collation.collate` gathers
 ANALYSIS_NAMES: tuple[str, ...] = (
     "droplet_count",
     "mean_droplet_size",

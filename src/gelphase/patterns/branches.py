@@ -17,7 +17,8 @@ from .state import PatternState
 __all__ = ["CONTINUATION_PARAMETERS", "Fold", "Branch"]
 
 
-#: Names accepted by :func:`continue_branch` as the continuation parameter.
+#: Names accepted by :func:`~gelphase.patterns.continuation.continue_branch` as the continuation
+#: parameter.
 CONTINUATION_PARAMETERS: tuple[str, ...] = (
     "period", "phi_mean", "chi", "G", "K", "G=K", "ell", "phi0",
 )
