@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from gelphase import Parameters
@@ -56,3 +57,47 @@ def test_rheology_flags_override_a_run_file(tmp_path):
 
     with pytest.raises(ParameterError, match="Jm = 50 is a parameter of rheology = 'gent'"):
         load_run_config(path)
+
+
+def test_sweep_over_Jm_runs_and_collates(tmp_path):
+    """A sweep with a Gent base and an axis over Jm: every point is a valid Gent model, the
+    runs complete and the collated dataset has Jm as a dimension."""
+    from gelphase.ensembles import collate, parse_sweep, run_sweep
+
+    spec = parse_sweep({
+        "sweep": {"name": "gent", "realisations": 1, "seed": 7},
+        "parameters": {"phi_mean": 0.4, "chi": 3.0, "G": 0.01, "K": 0.01, "ell": 2.0,
+                       "rheology": "gent"},
+        "axes": {"Jm": [10.0, 40.0]},
+        "grid": {"L": 60.0, "dx": 0.5},
+        "time": {"t_end": 1e3, "per_decade": 3},
+    })
+    assert [p.parameters.Jm for p in spec.points()] == [10.0, 40.0]
+    status = run_sweep(spec, tmp_path / "s", serial=True, progress=False)
+    assert status.failed == 0 and status.finished
+    ds = collate(tmp_path / "s")
+    assert list(ds["Jm"].values) == [10.0, 40.0]
+    assert ds.attrs.get("rheology", "gent") == "gent"
+    # each run is the Gent model of its point, held above its own stiffening limit
+    import xarray as xr
+
+    for Jm in (10.0, 40.0):
+        runs = sorted((tmp_path / "s" / "runs").glob("*/r000.nc"))
+        matches = [xr.open_dataset(r) for r in runs]
+        run = next(r for r in matches if r.attrs["Jm"] == Jm)
+        assert run.attrs["rheology"] == "gent"
+        assert float(run.phi.min()) > 1 / np.sqrt(1 + Jm)
+        for r in matches:
+            r.close()
+
+
+def test_sweep_rejects_Jm_without_gent():
+    from gelphase.ensembles import parse_sweep
+
+    with pytest.raises(Exception, match="Jm = 10 is a parameter of rheology = 'gent'"):
+        parse_sweep({
+            "sweep": {"name": "bad", "realisations": 1, "seed": 1},
+            "parameters": {"phi_mean": 0.4, "chi": 3.0, "G": 0.01, "K": 0.01},
+            "axes": {"Jm": [10.0]},
+            "grid": {"L": 60.0}, "time": {"t_end": 10.0},
+        })

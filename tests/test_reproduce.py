@@ -60,15 +60,23 @@ def test_local_coarsening_claim_holds_and_fails():
 def test_local_stiffness_counts_and_onset():
     n = 13
     t = np.geomspace(1.0, 1e6, n)
-    counts = [[_series(100, 30)] * 2, [_series(60, 20)] * 2]
-    # stiffer network: F changes later
+    soft, stiff = _series(100, 30), _series(60, 20)
+    soft[:2] = 0  # no droplet before the onset: t = 10 for the soft network,
+    stiff[:4] = 0  # t = 1e2 for the stiff one
+    counts = [[soft] * 2, [stiff] * 2]
+    # stiffer network: F changes later too
     F = np.stack([np.stack([-np.clip(np.log10(t) - s, 0, 1)] * 2) for s in (1.0, 2.0)])
     claim = rp.check_local_stiffness(_collated([0.0, 0.02], counts, free_energy=F))
     assert claim.verdict == rp.SUPPORTED
     assert claim.value == pytest.approx(20 / 30)
+    assert "first droplet at t ~ 10" in claim.finding and "first droplet at t ~ 100" in claim.finding
     # more droplets for the stiffer network: the claim fails on the counts
     claim = rp.check_local_stiffness(_collated([0.0, 0.02], counts[::-1], free_energy=F))
     assert claim.verdict in (rp.PARTLY, rp.NOT_SUPPORTED)
+    # the same onset for both: the claim is only partly supported
+    claim = rp.check_local_stiffness(_collated([0.0, 0.02], [[soft] * 2, [soft * 0.6] * 2],
+                                               free_energy=F))
+    assert claim.verdict == rp.PARTLY
 
 
 def test_onset_time_of_non_separating_run_is_infinite():
@@ -416,3 +424,34 @@ def test_cli_estimate_only(tmp_path, capsys):
     assert "fig8_coarsening" in out and "total:" in out
     assert not (tmp_path / "p" / "data" / "paper" / "fig8_coarsening").exists()
     assert main(["reproduce", "--figures", "1,2", "-o", str(tmp_path / "q")]) == 2
+
+
+def test_run_sweeps_reports_failed_runs(tmp_path, monkeypatch):
+    """A sweep with failed runs is logged with the runs' messages (and does not crash)."""
+    from types import SimpleNamespace
+
+    from gelphase.reproduce import running
+
+    class Status:
+        failed = 1
+
+        def failed_runs(self):
+            return {"p0/r000": "integration failed at t = 3: step size too small"}
+
+    monkeypatch.setattr(running, "estimate_cost",
+                        lambda specs, d: SimpleNamespace(pending={"s": 1}, runs={"s": 1}))
+    monkeypatch.setattr(running.ensembles, "run_sweep", lambda *a, **k: Status())
+    monkeypatch.setattr(running.ensembles, "collate", lambda *a, **k: "collated")
+    lines = []
+    out = running.run_sweeps({"s": object()}, tmp_path, serial=True, log=lines.append)
+    assert out == {"s": "collated"}
+    assert lines[-1] == ("s: 1 run(s) failed: p0/r000: integration failed at t = 3: "
+                         "step size too small")
+
+
+def test_droplet_onset_time():
+    from gelphase.reproduce import droplet_onset_time
+
+    times = np.array([0.0, 1.0, 10.0, 100.0, 1000.0])
+    counts = np.array([[0, 0, 0, 5, 3], [0, 0, 0, 0, 0], [0, 2, 4, 4, 4], [0, 0, np.nan, 1, 1]])
+    assert list(droplet_onset_time(times, counts)) == [100.0, np.inf, 1.0, 100.0]

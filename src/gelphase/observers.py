@@ -347,7 +347,8 @@ BUILTIN_OBSERVERS: tuple[Observer, ...] = (
              long_name="total free energy F of the discrete state (paper eq. PsiTot)"),
     Observer("mass", _mass, long_name="network volume sum(phi) dx (conserved)"),
     Observer("droplet_count", _droplet_count,
-             long_name="number of droplets (periodic runs with phi below the threshold)"),
+             long_name="number of droplets (phase-separated domains: periodic runs below the "
+                       "threshold, deeper than the droplet depth)"),
     Observer("mean_droplet_size", _mean_droplet_size,
              long_name="mean droplet length R in the lab frame"),
     Observer("pattern_length", _pattern_length, long_name="L / droplet_count"),

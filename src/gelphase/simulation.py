@@ -362,6 +362,7 @@ class Simulation:
             "rtol": self.rtol,
             "atol": self.atol,
             "threshold": self.threshold,
+            "droplet_depth": analysis.DROPLET_DEPTH,
             "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         }
         attrs.update({k: _attr_value(v) for k, v in self.params.to_dict().items()})

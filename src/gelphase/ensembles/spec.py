@@ -65,14 +65,14 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..config import GridConfig, SolverConfig
-from ..parameters import ParameterError, Parameters
+from ..parameters import ParameterError, Parameters, numeric_parameters, parameter_specs
 from ..simulation import default_output_times
 from .run import RunTask
 
 __all__ = ["SweepSpec", "Axis", "SweepPoint", "load_sweep", "parse_sweep", "point_id", "run_seed"]
 
-_PARAMETER_NAMES = tuple(f.name for f in dataclasses.fields(Parameters))
-_NUMERIC_PARAMETERS = ("phi_mean", "chi", "G", "K", "ell", "phi0")
+_PARAMETER_NAMES = tuple(parameter_specs())
+_NUMERIC_PARAMETERS = numeric_parameters()
 
 
 class _Strict(BaseModel):

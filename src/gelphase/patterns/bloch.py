@@ -102,7 +102,8 @@ def _growth_bound(state: PatternState) -> float:
     p = state.params
     phi = np.linspace(state.phi_min, state.phi_max, 201)
     Df = 2.0 * p.chi - 1.0 / phi - 1.0 / (1.0 - phi)
-    pref = (1.0 - phi) * (phi**2 if p.flux == "A" else phi)
+    flux = p.flux_form
+    pref = flux.mobility(phi) * flux.mu_weight(phi)
     return float(max(np.max(pref * np.maximum(Df, 0.0) ** 2 / 4.0), 0.0))
 
 

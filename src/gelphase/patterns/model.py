@@ -37,22 +37,20 @@ class PatternError(RuntimeError):
 def is_energy_consistent(params: Parameters) -> bool:
     """True if the simulated dynamics is a gradient flow of the free energy.
 
-    That is flux form A with local elasticity (``ell = 0``), with ``G = 0`` (only the bulk part,
-    whose non-local form is exactly variational) or with the variational stress law.
+    That is a gradient-flow flux form (A) with local elasticity (``ell = 0``), with ``G = 0``
+    (only the bulk part, whose non-local form is exactly variational) or with the variational
+    stress law (:attr:`Parameters.is_gradient_flow`).
     """
-    return params.flux == "A" and (
-        params.ell == 0.0 or params.G == 0.0 or params.stress == "variational"
-    )
+    return params.is_gradient_flow
 
 
 def _local_energy_density(phi: NDArray, params: Parameters) -> NDArray:
-    """Free energy per lab volume of a homogeneous state with local elasticity."""
+    """Free energy per lab volume of a homogeneous state with local elasticity (the law's W)."""
     from .. import physics
 
     J = params.phi0 / phi
-    return physics.flory_huggins_density(phi, params.chi) + physics.strain_energy(
-        J, params.G, params.K
-    ) / J
+    a = tuple(params.law_arguments)
+    return physics.flory_huggins_density(phi, params.chi) + params.law.energy(J, np.log(J), a) / J
 
 
 def coexisting_fractions(params: Parameters, *, elastic: bool = True) -> tuple[float, float] | None:
@@ -83,8 +81,10 @@ def coexisting_fractions(params: Parameters, *, elastic: bool = True) -> tuple[f
     def df(phi, h=1e-7):
         return (f(phi + h) - f(phi - h)) / (2.0 * h)
 
-    # tangent construction by convex hull on a fine grid, then polish
+    # tangent construction by convex hull on a fine grid (inside the law's admissible set: the
+    # density diverges at a strain-stiffening limit), then polish
     grid = np.linspace(1e-4, 1.0 - 1e-4, 4001)
+    grid = grid[np.asarray(params.law.admissible(params.phi0 / grid, tuple(params.law_arguments)))]
     values = f(grid)
     hull = [0]
     for i in range(1, grid.size):
@@ -107,7 +107,8 @@ def coexisting_fractions(params: Parameters, *, elastic: bool = True) -> tuple[f
     for _ in range(30):
         slope = (f(b) - f(a)) / (b - a)
         try:
-            a_new = brentq(lambda p: df(p) - slope, max(a - 0.05, 1e-6), min(a + 0.05, 0.5 * (a + b)))
+            a_new = brentq(lambda p: df(p) - slope, max(a - 0.05, float(grid[0]) + 1e-7),
+                           min(a + 0.05, 0.5 * (a + b)))
             b_new = brentq(lambda p: df(p) - slope, max(0.5 * (a + b), b - 0.05), min(b + 0.05, 1 - 1e-6))
         except ValueError:
             break
@@ -123,11 +124,8 @@ def _points_of(params: Parameters, y: NDArray) -> int:
 
 
 def _n_fields(params: Parameters) -> int:
-    if params.ell == 0.0:
-        return 1
-    if params.G == 0.0:
-        return 2
-    return 3 if params.stress == "paper" else 4
+    treatment = params.treatment
+    return 1 if treatment is None else 1 + len(treatment.fields)
 
 
 def make_discretisation(params: Parameters, period: float, n_points: int) -> Discretisation:

@@ -148,7 +148,7 @@ class PatternState:
 
     @property
     def droplet_count(self) -> int:
-        """Number of network-poor droplets (runs below phi_mean) in one period."""
+        """Number of network-poor droplets (phase-separated domains below phi_mean) in one period."""
         from ..analysis import droplet_count
 
         return int(droplet_count(self.phi, self.params.phi_mean))

@@ -50,7 +50,7 @@ from .points import linearly_unstable, point_parameters
 from .report import write_report
 from .running import load_collated, load_runs, run_sweeps
 from .scales import SCALES, Scale
-from .statistics import final_values, onset_time, strict_arrest
+from .statistics import droplet_onset_time, final_values, onset_time, strict_arrest
 from .sweeps import ALL_FIGURES, FIGURE_SWEEPS, ROOT_SEED, sweep_specs, sweeps_for
 
 __all__ = [
@@ -93,6 +93,7 @@ __all__ = [
     "run_cost",
     "strict_arrest",
     "onset_time",
+    "droplet_onset_time",
     "linearly_unstable",
     "point_parameters",
 ]

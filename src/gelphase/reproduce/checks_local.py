@@ -13,7 +13,8 @@ import xarray as xr
 
 from ..parameters import Parameters
 from .claim import INCONCLUSIVE, NOT_SUPPORTED, PARTLY, SUPPORTED, Claim, _g, _missing
-from .statistics import _complete, _sel, _time_index, final_values, onset_time, strict_arrest
+from .statistics import (_complete, _sel, _time_index, droplet_onset_time, final_values, onset_time,
+                         strict_arrest)
 
 __all__ = ["check_local_coarsening", "check_local_stiffness", "check_flux_forms"]
 
@@ -64,8 +65,9 @@ def check_local_coarsening(counts: xr.Dataset | None, flux: str = "A") -> Claim:
 def check_local_stiffness(counts: xr.Dataset | None, flux: str = "A") -> Claim:
     """A stiffer local network gives fewer droplets and a later onset of phase separation.
 
-    Decides on the mean droplet count at t_end (must fall with G = K) and on the mean onset time
-    (:func:`onset_time`, must rise with G = K).
+    Decides on the mean droplet count at t_end (must fall with G = K) and on the median onset
+    time, the first output with a droplet (:func:`droplet_onset_time`, must rise with G = K);
+    the onset by the free energy (:func:`onset_time`) is reported beside it.
     """
     key, title = "local_stiffness", "A stiffer network gives fewer droplets and a later onset"
     paper = ("Section 4, figure 4B: fewer droplets for stiffer networks, the onset of phase "
@@ -79,18 +81,25 @@ def check_local_stiffness(counts: xr.Dataset | None, flux: str = "A") -> Claim:
     m = np.asarray(mean, float)[order]
     times = np.asarray(ds["time"], float)
     F = _complete(ds, "free_energy").transpose("G", "realisation", "time")
-    onsets = onset_time(times, np.asarray(F, float))
-    with np.errstate(invalid="ignore"):
-        onset = np.array([np.nanmedian(np.where(np.isfinite(o), o, np.nan)) if np.isfinite(o).any()
-                          else math.inf for o in onsets])[order]
+    N = _complete(ds, "droplet_count").transpose("G", "realisation", "time")
+
+    def median(onsets):
+        with np.errstate(invalid="ignore"):
+            return np.array([np.nanmedian(np.where(np.isfinite(o), o, np.nan))
+                             if np.isfinite(o).any() else math.inf for o in onsets])[order]
+
+    onset = median(droplet_onset_time(times, np.asarray(N, float)))
+    onset_F = median(onset_time(times, np.asarray(F, float)))
     fewer = bool(np.all(np.diff(m) < 0))
     later = bool(np.all(np.diff(onset) >= 0) and onset[-1] > onset[0])
     verdict = SUPPORTED if fewer and later else (PARTLY if fewer or later else NOT_SUPPORTED)
-    rows = [f"G = K = {_g(g)}: {mm:.1f} +- {float(s):.1f} droplets at t_end, onset t ~ {o:.3g}"
-            for g, mm, s, o in zip(G[order], m, np.asarray(se, float)[order], onset)]
+    rows = [f"G = K = {_g(g)}: {mm:.1f} +- {float(s):.1f} droplets at t_end, first droplet at "
+            f"t ~ {o:.3g} (F half-way at t ~ {oF:.3g})"
+            for g, mm, s, o, oF in zip(G[order], m, np.asarray(se, float)[order], onset, onset_F)]
     finding = ("; ".join(rows) + ". Droplet count " + ("falls" if fewer else "does not fall")
                + " monotonically with stiffness; onset " + ("is later" if later else
-               "is not later") + " for stiffer networks (onset: half of the total change of F).")
+               "is not later") + " for stiffer networks (onset: median time of the first "
+               "droplet, a phase-separated domain).")
     ratio = m[-1] / m[0] if m[0] > 0 else math.nan
     return Claim(key, title, paper, finding, verdict, value=float(ratio),
                  figure=f"fig4_local_coarsening_{flux}", quantity="N_stiff / N_soft",

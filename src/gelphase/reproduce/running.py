@@ -41,7 +41,7 @@ def run_sweeps(specs: Mapping[str, ensembles.SweepSpec], directory: str | os.Pat
                                          serial=serial or client is None, progress=progress)
             if status.failed:
                 log(f"{name}: {status.failed} run(s) failed: "
-                    + "; ".join(f"{k}: {v}" for k, v in list(status.failed_runs.items())[:3]))
+                    + "; ".join(f"{k}: {v}" for k, v in list(status.failed_runs().items())[:3]))
     out = {}
     for name in specs:
         with warnings.catch_warnings():

@@ -65,13 +65,26 @@ def strict_arrest(times: ArrayLikeF, counts: ArrayLikeF, decade_fraction: float 
     return np.asarray(arrest_time(times, counts, min_intervals=max(1, times.size - 1 - i0)))
 
 
+def droplet_onset_time(times: ArrayLikeF, counts: ArrayLikeF) -> NDArray:
+    """Onset of phase separation: the first output time with at least one droplet.
+
+    A droplet is a phase-separated domain (:mod:`gelphase.analysis`: a run below the threshold
+    with a minimum depth), so the uniform noisy state counts none and the first droplet marks
+    the onset. ``inf`` for runs that never separate. Leading axes are independent series.
+    """
+    times = np.asarray(times, float)
+    c = np.nan_to_num(np.asarray(counts, float), nan=0.0)
+    separated = c > 0
+    first = np.argmax(separated, axis=-1)
+    return np.where(separated.any(axis=-1), times[first], np.inf)
+
+
 def onset_time(times: ArrayLikeF, free_energy: ArrayLikeF, fraction: float = 0.5,
                min_change: float = 1e-3) -> NDArray:
-    """Onset of phase separation: first time |F(t) - F(0)| reaches ``fraction`` of its maximum.
+    """Onset by the free energy: first time |F(t) - F(0)| reaches ``fraction`` of its maximum.
 
-    The droplet count cannot define the onset (the initial noise already crosses the
-    threshold phi_mean many times); the free energy changes by a large amount only when
-    the profile separates. Runs whose free energy changes by less than ``min_change`` per unit
+    A cross-check of :func:`droplet_onset_time`: the free energy changes by a large amount only
+    when the profile separates. Runs whose free energy changes by less than ``min_change`` per unit
     length ... are taken as not separating (inf). Leading axes are independent series.
     """
     times = np.asarray(times, float)
