@@ -89,9 +89,10 @@ class _System:
         return z[:m], float(z[m]), float(z[m + 1])
 
 
-def _phi_ok(z: NDArray, b: int, m: int) -> bool:
-    phi = z[:m:b]
-    return bool(np.all(np.isfinite(z)) and phi.min() > 0.0 and phi.max() < 1.0)
+def _phi_ok(system: _System, z: NDArray) -> bool:
+    """Finite, 0 < phi < 1 and inside the law's admissible set (``Discretisation.check_state``)."""
+    m = system.n_points * system.b
+    return bool(np.all(np.isfinite(z)) and system.disc.check_state(z[:m]) is None)
 
 
 def _newton(
@@ -156,7 +157,7 @@ def _newton(
         accepted = False
         while lam >= 1e-6:
             zn = z + lam * step
-            if _phi_ok(zn, b, m):
+            if _phi_ok(system, zn):
                 rn, _ = evaluate(zn, False)
                 if np.all(np.isfinite(rn)):
                     simplified = lu.solve(-rn)
@@ -197,7 +198,7 @@ def _pseudo_transient(
             dt *= 0.25
             continue
         zn = z + step
-        if not _phi_ok(zn, b, m):
+        if not _phi_ok(system, zn):
             dt *= 0.25
             if dt < 1e-12:
                 return z, False
@@ -308,6 +309,10 @@ def steady_state(
             last_error = "Newton's method did not converge"
             continue
         y, a, beta = system.unpack(z)
+        problem = system.disc.check_state(y)
+        if problem is not None:
+            last_error = f"converged to an inadmissible state ({problem})"
+            continue
         state = PatternState(params, float(period), y.copy(), iters, (a, beta), float(centre))
         if state.amplitude < 1e-6:
             last_error = "converged to the homogeneous state"
