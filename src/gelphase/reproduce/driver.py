@@ -159,9 +159,23 @@ def reproduce(directory: str | os.PathLike, scale: Scale | str = "demo", *,
             fig = pattern_selection_figure(pdata, sweeps=pf.lpatt_table(collated["fig8_coarsening"], flux=f))
             written.append(_save(fig, out, f"fig9_pattern_selection_{f}", log))
 
+    sections = []
+    if 10 in figures:
+        from ..figures.stiffening import figure10_stiffening
+        from .stiffening import pattern_lengths, spinodal_shift, stiffening_bands, stiffening_section
+
+        for f in flux:
+            lengths = pattern_lengths(collated["fig8_coarsening"], collated["fig10_stiffening"], f)
+            bands = stiffening_bands(scale, f, out, log)
+            spin = spinodal_shift(scale.stiffening_Jm, f)
+            stem = f"fig10_strain_stiffening_{f}"
+            written.append(_save(figure10_stiffening(lengths, bands, spin, flux=f), out, stem, log))
+            sections.append(stiffening_section(lengths, bands, spin, flux=f, figure=stem))
+
     claims = evaluate_claims(data, flux=flux, scale=scale.name)
     stats = _run_statistics(collated)
-    md, htm = write_report(out, claims, scale=scale, figures=written, flux=flux, extra=stats)
+    md, htm = write_report(out, claims, scale=scale, figures=written, flux=flux, extra=stats,
+                           sections=sections)
     seconds = _time.perf_counter() - start
     log(f"report: {md} and {htm}")
     log(f"figures: {out}/ ({len(written)} figures, {seconds:.0f} s)")

@@ -2,21 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
 import html
 import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
 
-from .claim import INCONCLUSIVE, NOT_COMPUTED, NOT_SUPPORTED, PARTLY, SUPPORTED, Claim
+from .claim import NOT_SUPPORTED, PARTLY, SUPPORTED, Claim
 from .scales import Scale
 
-__all__ = ["write_report"]
-
-
-def _verdict_mark(verdict: str) -> str:
-    return {SUPPORTED: "yes", PARTLY: "partly", NOT_SUPPORTED: "NO", INCONCLUSIVE: "?",
-            NOT_COMPUTED: "-"}.get(verdict, verdict)
+__all__ = ["write_report", "ReportSection"]
 
 
 def _md_number(claim: Claim) -> str:
@@ -29,9 +25,20 @@ def _meaning(claim: Claim) -> str:
     return claim.meaning if math.isfinite(claim.value) else ""
 
 
+@dataclasses.dataclass(frozen=True)
+class ReportSection:
+    """A section of the report beyond the paper's claims: paragraphs and an optional table."""
+
+    title: str
+    paragraphs: Sequence[str] = ()
+    header: Sequence[str] = ()
+    rows: Sequence[Sequence[str]] = ()
+    figure: str = ""
+
+
 def write_report(directory: str | os.PathLike, claims: Sequence[Claim], *, scale: Scale | None = None,
                  figures: Sequence[str] = (), flux: Sequence[str] = ("A",),
-                 extra: str = "") -> tuple[Path, Path]:
+                 extra: str = "", sections: Sequence[ReportSection] = ()) -> tuple[Path, Path]:
     """Write ``report.md`` and ``report.html`` (figures inline as relative images) to ``directory``.
 
     Parameters
@@ -46,6 +53,8 @@ def write_report(directory: str | os.PathLike, claims: Sequence[Claim], *, scale
         Flux forms simulated.
     extra : str
         Further markdown appended (e.g. run statistics).
+    sections : sequence of ReportSection
+        Results beyond the paper (e.g. strain stiffening), after the claims.
 
     Returns
     -------
@@ -75,6 +84,15 @@ def write_report(directory: str | os.PathLike, claims: Sequence[Claim], *, scale
             md += [f"*Limits at this scale:* {c.note}", ""]
         if c.figure and (directory / f"{c.figure}.png").exists():
             md += [f"See `{c.figure}.png`.", ""]
+    for sec in sections:
+        md += [f"## {sec.title}", ""]
+        for par in sec.paragraphs:
+            md += [par, ""]
+        if sec.header:
+            md += ["| " + " | ".join(sec.header) + " |", "|" + "---|" * len(sec.header)]
+            md += ["| " + " | ".join(row) + " |" for row in sec.rows] + [""]
+        if sec.figure and (directory / f"{sec.figure}.png").exists():
+            md += [f"See `{sec.figure}.png`.", ""]
     if figures:
         md += ["## Figures", ""]
         for stem in figures:
@@ -118,6 +136,15 @@ def write_report(directory: str | os.PathLike, claims: Sequence[Claim], *, scale
             h.append(f"<p><i>Limits at this scale:</i> {esc(c.note)}</p>")
         if c.figure and (directory / f"{c.figure}.png").exists():
             h.append(f"<p><img src='{esc(c.figure)}.png' alt='{esc(c.figure)}'></p>")
+    for sec in sections:
+        h.append(f"<h2>{esc(sec.title)}</h2>")
+        h += [f"<p>{esc(par)}</p>" for par in sec.paragraphs]
+        if sec.header:
+            h.append("<table><tr>" + "".join(f"<th>{esc(c)}</th>" for c in sec.header) + "</tr>")
+            h += ["<tr>" + "".join(f"<td>{esc(c)}</td>" for c in row) + "</tr>" for row in sec.rows]
+            h.append("</table>")
+        if sec.figure and (directory / f"{sec.figure}.png").exists():
+            h.append(f"<p><img src='{esc(sec.figure)}.png' alt='{esc(sec.figure)}'></p>")
     if figures:
         h.append("<h2>Figures</h2>")
         for stem in figures:

@@ -55,6 +55,13 @@ class Scale:
         Grid spacing and number of sampled periods of the pattern-selection computation.
     limits : str
         What this scale cannot show, for the report.
+    stiffening_Jm : tuple of float
+        Limiting extensibilities J_m of the Gent networks of the strain-stiffening figure
+        (beyond the paper; compared with the neo-Hookean runs of figure 8 at chi = 3).
+    stiffening_G : tuple of float
+        G = K of its simulations (a subset of ``G_coarsening``).
+    stiffening_pattern_G : tuple of float
+        G = K of its stable bands and equilibrium periods.
     """
 
     name: str
@@ -78,6 +85,9 @@ class Scale:
     pattern_dx: float
     pattern_n: int
     limits: str = ""
+    stiffening_Jm: tuple[float, ...] = ()
+    stiffening_G: tuple[float, ...] = ()
+    stiffening_pattern_G: tuple[float, ...] = ()
 
     def describe(self) -> str:
         """One paragraph listing the sizes."""
@@ -103,6 +113,8 @@ SCALES: dict[str, Scale] = {
                 "realisations instead of 100: every verdict is indicative only; ensemble "
                 "standard deviations rest on 3 runs, and the pattern-selection data use a "
                 "coarse grid (dx = 1)"),
+        stiffening_Jm=(10.0, 30.0), stiffening_G=(1e-3, 0.01, 0.1),
+        stiffening_pattern_G=(1e-3, 0.01, 0.1),
     ),
     "medium": Scale(
         name="medium", L_local=2000.0, L_nonlocal=2000.0, dx=0.5, t_end=1e7, per_decade=10,
@@ -113,6 +125,8 @@ SCALES: dict[str, Scale] = {
         pattern_G=(1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3), pattern_dx=0.5, pattern_n=16,
         limits=("domains 5-10x shorter than the paper's, t_end = 1e7 instead of 1e8 and 8 "
                 "realisations instead of 100: trends are resolved, error bars are wide"),
+        stiffening_Jm=(10.0, 20.0, 50.0), stiffening_G=(1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3),
+        stiffening_pattern_G=(1e-3, 0.01, 0.03, 0.1, 0.3),
     ),
     "paper": Scale(
         name="paper", L_local=1e4, L_nonlocal=2e4, dx=0.5, t_end=1e8, per_decade=10,
@@ -124,5 +138,7 @@ SCALES: dict[str, Scale] = {
         pattern_n=24,
         limits=("the paper's sizes; the G = K and chi lists of figures 7 and 8 are not stated "
                 "in the paper and are gelphase's choice"),
+        stiffening_Jm=(10.0, 20.0, 50.0), stiffening_G=(1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3),
+        stiffening_pattern_G=(1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3),
     ),
 }

@@ -14,6 +14,8 @@ sweep                     content
 ``fig8_coarsening``       ell = 2: chi x G = K, many realisations (figure 8 A and B, figure 9)
 ``check_domain_size``     as fig8 at chi = 3 for two G = K, on the doubled domain 2L
 ``check_resolution``      as fig8 at chi = 3 for two G = K, at half the grid spacing
+``fig10_stiffening``      as fig8 at chi = 3 for Gent networks: J_m x G = K, many realisations
+                          (the strain-stiffening figure, beyond the paper)
 ========================  =======================================================================
 """
 
@@ -29,7 +31,7 @@ __all__ = ["ALL_FIGURES", "ROOT_SEED", "FIGURE_SWEEPS", "sweep_specs", "sweeps_f
 
 
 #: figure numbers that :func:`reproduce` can write
-ALL_FIGURES: tuple[int, ...] = (2, 3, 4, 5, 6, 7, 8, 9)
+ALL_FIGURES: tuple[int, ...] = (2, 3, 4, 5, 6, 7, 8, 9, 10)
 
 
 #: root seed of every sweep's initial noise
@@ -89,6 +91,10 @@ def sweep_specs(scale: Scale, flux: Sequence[str] = ("A",)) -> dict[str, ensembl
         "check_resolution": _spec(
             "check_resolution", scale, nonlocal_, {"flux": flux, "G=K": list(scale.G_checks)},
             realisations=scale.check_realisations, L=scale.L_nonlocal, dx=scale.dx / 2),
+        "fig10_stiffening": _spec(
+            "fig10_stiffening", scale, {**nonlocal_, "rheology": "gent"},
+            {"flux": flux, "Jm": list(scale.stiffening_Jm), "G=K": list(scale.stiffening_G)},
+            realisations=scale.realisations, L=scale.L_nonlocal),
     }
 
 
@@ -100,6 +106,7 @@ FIGURE_SWEEPS: dict[int, tuple[str, ...]] = {
     7: ("fig7_kymographs",),
     8: ("fig8_coarsening", "check_domain_size", "check_resolution"),
     9: ("fig8_coarsening",),
+    10: ("fig8_coarsening", "fig10_stiffening"),
 }
 
 
@@ -107,5 +114,5 @@ def sweeps_for(figures: Sequence[int]) -> list[str]:
     """Names of the sweeps needed for ``figures``, in a fixed order."""
     wanted = {name for f in figures for name in FIGURE_SWEEPS[int(f)]}
     order = ("fig4_kymographs", "fig4_counts", "fig6_profiles", "fig7_kymographs",
-             "fig8_coarsening", "check_domain_size", "check_resolution")
+             "fig8_coarsening", "check_domain_size", "check_resolution", "fig10_stiffening")
     return [name for name in order if name in wanted]
