@@ -33,6 +33,18 @@ seed = 4
 """
 
 
+def comparable(ds):
+    """A collated dataset without its wall-clock quantities (run time, creation date)."""
+    ds = ds.drop_vars("wall_time")
+    ds.attrs = {k: v for k, v in ds.attrs.items() if k != "created"}
+    return ds
+
+
+def file_ids(directory):
+    """(inode, mtime) of every run file of a sweep: unchanged iff the run was not written again."""
+    return {p: (p.stat().st_ino, p.stat().st_mtime_ns) for p in Path(directory).glob("runs/*/r*.nc")}
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     for item in items:
         if item.get_closest_marker("slow") and not item.get_closest_marker("timeout"):

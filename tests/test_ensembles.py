@@ -26,6 +26,7 @@ from gelphase.ensembles import (
     sweep_status,
 )
 from gelphase.parameters import ParameterError, Parameters
+from conftest import comparable, file_ids
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "sweep_small.toml"
 
@@ -62,18 +63,6 @@ def tiny_spec(**tables):
     for table, values in tables.items():
         data.setdefault(table, {}).update(values)
     return parse_sweep(data)
-
-
-def comparable(ds):
-    """The collated dataset without wall-clock quantities."""
-    ds = ds.drop_vars("wall_time")
-    ds.attrs = {k: v for k, v in ds.attrs.items() if k != "created"}
-    return ds
-
-
-def file_ids(directory):
-    """(inode, mtime) of every run file: unchanged iff the run was not written again."""
-    return {p: (p.stat().st_ino, p.stat().st_mtime_ns) for p in Path(directory).glob("runs/*/r*.nc")}
 
 
 @pytest.fixture(scope="module")

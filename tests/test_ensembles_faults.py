@@ -17,6 +17,7 @@ import pytest
 import xarray as xr
 
 from gelphase.ensembles import collate, load_sweep, local_cluster, run_logs, run_sweep
+from conftest import comparable, file_ids
 
 # 2 parameter points x 3 realisations; a checkpoint at every output time so that a killed run
 # is resumed from the middle
@@ -47,16 +48,6 @@ checkpoint_interval = 0.0
 """
 
 FINISHED = ("complete", "failed")
-
-
-def comparable(ds):
-    ds = ds.drop_vars("wall_time")
-    ds.attrs = {k: v for k, v in ds.attrs.items() if k != "created"}
-    return ds
-
-
-def file_ids(directory):
-    return {p: (p.stat().st_ino, p.stat().st_mtime_ns) for p in Path(directory).glob("runs/*/r*.nc")}
 
 
 def assert_never_recomputed(directory, allow=()):
