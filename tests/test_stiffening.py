@@ -66,3 +66,35 @@ def test_reproduce_figure_10_end_to_end(tmp_path):
     messages = []
     rp.reproduce(out, TINY_GENT, figures=[10], serial=True, progress=False, log=messages.append)
     assert not any("stable bands" in m or "to compute" in m for m in messages)
+
+
+def _synthetic(G, L, lower, eq):
+    import xarray as xr
+
+    G = np.asarray(G, float)
+    lengths = xr.Dataset({"L_patt_mean": ("G", np.asarray(L, float)),
+                          "L_patt_std": ("G", np.full(G.size, 0.1))}, coords={"G": G})
+    bands = xr.Dataset({"band_lower": ("G", np.asarray(lower, float)),
+                        "period_eq": ("G", np.asarray(eq, float)),
+                        "fastest_wavelength": ("G", np.full(G.size, 6.5))}, coords={"G": G})
+    return lengths, bands
+
+
+def test_stiffening_section_states_what_the_numbers_say():
+    from gelphase.reproduce.stiffening import stiffening_section
+
+    G = [1e-3, 0.01, 0.1]
+    nh = _synthetic(G, [14, 12, 9], [11, 10, 7], [100, 50, 13])
+    gent = _synthetic(G, [19, 19, 20], [18, 18, 18], [16, 16, 11])
+    spin = spinodal_shift((10.0,), G=G)
+    sec = stiffening_section({None: nh[0], 10.0: gent[0]}, {None: nh[1], 10.0: gent[1]}, spin)
+    text = " ".join(sec.paragraphs)
+    assert "changes from -0.10 (neo-Hookean) to 0.01 (Jm = 10)" in text
+    assert "simulations stop near the lower edge" in text and "carries over" in text
+    assert "L_patt / lower edge at G = K = 0.01: 1.20, 1.06" in text
+    # a law whose runs stop far above the band edge: no trapping claimed
+    far = _synthetic(G, [60, 60, 60], [18, 18, 18], [16, 16, 11])
+    sec = stiffening_section({None: nh[0], 10.0: far[0]}, {None: nh[1], 10.0: far[1]}, spin)
+    text = " ".join(sec.paragraphs)
+    assert "do not all stop near the lower edge" in text and "carries over" not in text
+    assert [row[0] for row in sec.rows] == ["neo-Hookean", "Gent, Jm = 10"]

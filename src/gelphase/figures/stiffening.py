@@ -51,7 +51,7 @@ def figure10_stiffening(lengths: Mapping, bands: Mapping, spinodals: xr.Dataset,
     keys = list(lengths) + [k for k in bands if k not in lengths]
     colour = {k: _COLOURS[i % len(_COLOURS)] for i, k in enumerate(keys)}
     with mpl.rc_context(PAPER_STYLE):
-        fig = Figure(figsize=(7.2, 2.6), layout="constrained")
+        fig = Figure(figsize=(7.6, 2.7), layout="constrained")
         axA, axB, axC = fig.subplots(1, 3)
         for k in keys:
             c = colour[k]
@@ -66,9 +66,10 @@ def figure10_stiffening(lengths: Mapping, bands: Mapping, spinodals: xr.Dataset,
                 lo, hi = np.asarray(b["band_lower"], float), np.asarray(b["band_upper"], float)
                 axA.plot(Gb, lo, color=c, lw=1.0, ls="--")
                 closed = np.isfinite(lo) & np.isfinite(hi)
-                axB.fill_between(Gb, lo, hi, where=closed, color=c, alpha=0.18, lw=0)
+                axB.fill_between(Gb, lo, hi, where=closed, color=c, alpha=0.12, lw=0)
                 axB.plot(Gb, lo, color=c, lw=1.0)
-                axB.plot(Gb, hi, color=c, lw=0.8, ls=":")
+                shut = ~np.asarray(b["band_upper_open"], bool) if "band_upper_open" in b else closed
+                axB.plot(Gb[shut], hi[shut], color=c, lw=0.8, ls=":")
                 eq = np.asarray(b["period_eq"], float)
                 fin = np.isfinite(eq)
                 axB.plot(Gb[fin], eq[fin], "s-", color=c, ms=2.5, lw=0.8, label=_label(k))
@@ -78,9 +79,9 @@ def figure10_stiffening(lengths: Mapping, bands: Mapping, spinodals: xr.Dataset,
             ax.set_yscale("log")
             ax.set_xlabel(r"stiffness $G = K$")
         axA.set_ylabel(r"$L_\mathrm{patt}$ at $t_\mathrm{end}$")
-        axA.set_title("A  simulated pattern length", loc="left")
+        axA.set_title(r"A  simulated $L_\mathrm{patt}$", loc="left")
         axB.set_ylabel(r"period $\lambda$")
-        axB.set_title(r"B  stable band (shaded), $\lambda_\mathrm{eq}$ (squares)", loc="left")
+        axB.set_title(r"B  stable band, $\lambda_\mathrm{eq}$ ($\blacksquare$)", loc="left")
         G = np.asarray(spinodals["G"], float)
         for i, name in enumerate(spinodals["law"].values):
             Jm = float(spinodals["Jm"].values[i])
@@ -91,7 +92,7 @@ def figure10_stiffening(lengths: Mapping, bands: Mapping, spinodals: xr.Dataset,
         axC.set_xscale("log")
         axC.set_xlabel(r"stiffness $G = K$")
         axC.set_ylabel(r"$\chi$ on the patterned spinodal")
-        axC.set_title(r"C  phase diagram shift ($\chi = 3$ dotted)", loc="left")
+        axC.set_title(r"C  patterned spinodal", loc="left")
         axA.legend(frameon=False, fontsize=6)
         axC.legend(frameon=False, fontsize=6)
         fig.suptitle(rf"Strain stiffening at $\bar\phi = 0.4$, $\chi = 3$, $\ell = 2$ "

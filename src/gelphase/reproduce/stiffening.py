@@ -174,31 +174,57 @@ def stiffening_section(lengths: Mapping[float | None, xr.Dataset],
                                                                    if math.isfinite(err) else "")),
             f"{lo:.3g}", f"{eq:.3g}", f"{chi_p:.3f}", f"{G_crit:.3g}", swollen,
         ])
-    gent = [j for j in lengths if j is not None]
+    gent = sorted(j for j in lengths if j is not None)
     L_nh = _at(lengths[None], "L_patt_mean", G_ref)
+    expo = {j: _exponent(lengths[j])[0] for j in lengths}
+    fast = {j: _at(bands[j], "fastest_wavelength", G_ref) if j in bands else math.nan
+            for j in lengths}
+    near = {j: _at(lengths[j], "L_patt_mean", G_ref) / _at(bands[j], "band_lower", G_ref)
+            if j in bands else math.nan for j in lengths}
     parts = []
     if gent:
-        j0 = min(gent)
+        j0 = gent[0]
         L_g = _at(lengths[j0], "L_patt_mean", G_ref)
         parts.append(
             f"At G = K = {G_ref:g} the Gent network with Jm = {j0:g} is {stiff[j0] / stiff[None]:.2f} "
             f"times stiffer than the neo-Hookean one at the homogeneous swelling J = {Jb:g} "
-            f"(I1 - 3 = {Jb * Jb - 1:g}, W'' rises as I1 - 3 approaches Jm), and its swollen "
+            f"(I1 - 3 = {Jb * Jb - 1:g}; W'' diverges as I1 - 3 approaches Jm), and its swollen "
             f"phase cannot swell beyond J = sqrt(1 + Jm), i.e. phi >= "
-            f"{1 / math.sqrt(1 + j0):.3f} instead of the phi ~ 0.07 a neo-Hookean network at "
-            f"chi = 3 reaches. The simulated pattern length is {L_g:.3g} against {L_nh:.3g} "
-            "(neo-Hookean).")
+            f"{1 / math.sqrt(1 + j0):.3f}, where a neo-Hookean network at chi = 3 reaches "
+            f"phi ~ 0.07. Its simulated pattern length is {L_g:.3g} against {L_nh:.3g} for the "
+            f"neo-Hookean network; the exponent of L_patt(G) changes from {expo[None]:.2f} "
+            f"(neo-Hookean) to " + ", ".join(f"{expo[j]:.2f} (Jm = {j:g})" for j in gent) + ".")
     parts.append(
-        "What changes and why: strain stiffening acts twice. (i) Linearly, it raises the "
-        "incremental stiffness W''(J) of the swollen homogeneous state, which shifts the "
-        "patterned spinodal to larger chi and the modulus above which chi = 3 is stable to "
-        "smaller G (table); the fastest-growing wavelength 2 pi / k* barely moves, since at "
-        "ell = 2 it is set by the interfacial and non-local lengths. (ii) Non-linearly, the "
-        "limiting extensibility caps the swelling of the solvent-rich phase: the phase contrast "
-        "falls, less solvent can be stored per droplet, and the stable band and the equilibrium "
-        "period move; the stiffening wall is independent of G, so for soft networks it, not G, "
-        "sets the pattern. Where a row shows '-' or nan the homogeneous state is linearly stable "
-        "at that modulus or the quantity was not computed at this scale.")
+        "What changes and why. (i) Linearly, stiffening raises the incremental stiffness W''(J) "
+        "of the swollen homogeneous state: the patterned spinodal moves to larger chi and the "
+        "modulus above which chi = 3 is linearly stable falls (table), while the fastest-growing "
+        "wavelength 2 pi / k* stays at " + ", ".join(
+            f"{fast[j]:.3g}" for j in lengths) + " (the laws in the table's order), set by the "
+        "interfacial width and ell. (ii) Non-linearly, the limiting extensibility caps the "
+        "swelling of the solvent-rich phase: the phase contrast falls and each droplet holds "
+        "less solvent, so the band of stable periods and the equilibrium period move. This "
+        "wall does not depend on G, so where it binds (small Jm, soft networks) it, not the "
+        "modulus, sets the pattern: L_patt becomes nearly independent of G.")
+    ratios = [near[j] for j in lengths if math.isfinite(near[j])]
+    eq_ratio = {j: _at(lengths[j], "L_patt_mean", G_ref) / _at(bands[j], "period_eq", G_ref)
+                if j in bands else math.nan for j in lengths}
+    trapped = bool(ratios) and all(0.7 <= r <= 1.5 for r in ratios)
+    parts.append(
+        "(iii) " + ("What does not change: for every law the simulations stop near the lower "
+                    "edge of the Bloch-stable band" if trapped else
+                    "The simulations do not all stop near the lower edge of the Bloch-stable "
+                    "band") +
+        f" (L_patt / lower edge at G = K = {G_ref:g}: "
+        + ", ".join(f"{near[j]:.2f}" for j in lengths) + "; L_patt / lambda_eq: "
+        + ", ".join(f"{eq_ratio[j]:.2f}" for j in lengths) + ")"
+        + (", so the paper's trapping picture carries over to strain-stiffening networks. "
+           if trapped else ". ")
+        + "lambda_eq is that of the energy-consistent variational treatment, whose stiffening "
+        "acts on the smoothed swelling J~, while the simulations and the band use the paper's "
+        "treatment, whose stiffening acts on the local J; for the Gent law the two are "
+        "different models, so lambda_eq is the less direct comparison. Rows with nan: the "
+        "quantity is not defined at that modulus (stable homogeneous state) or not computed at "
+        "this scale.")
     header = ["law", f"W''(J) / W''_NH at G = {G_ref:g}", f"L_patt at G = {G_ref:g}",
               "L_patt exponent", f"stable band lower edge at G = {G_ref:g}",
               f"lambda_eq at G = {G_ref:g}", f"patterned spinodal chi at G = {G_ref:g}",
