@@ -174,3 +174,15 @@ def test_variational_run_limits_the_smoothed_swelling_and_dissipates():
         assert disc.check_state(disc.consistent_state(phi)) is None
     F = ds.free_energy.values
     assert np.all(np.diff(F) <= 1e-9 * np.abs(F).max())
+
+
+def test_both_integrators_agree_on_a_gent_run():
+    """SUNDIALS IDA and the BDF integrator give the same Gent run to the tolerance."""
+    pytest.importorskip("sksundae")
+    p = Parameters(phi_mean=0.4, chi=3.0, G=0.01, K=0.01, ell=2.0, rheology="gent", Jm=20.0)
+    kw = dict(L=100.0, dx=0.5, t_end=300.0, seed=2, progress=False)
+    a = simulate(p, solver="bdf", **kw)
+    b = simulate(p, solver="ida", **kw)
+    assert a.attrs["status"] == b.attrs["status"] == "complete"
+    assert np.abs(a.phi.values[-1] - b.phi.values[-1]).max() < 1e-3
+    assert float(b.phi.min()) > 1 / np.sqrt(21)

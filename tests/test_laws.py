@@ -196,3 +196,30 @@ def test_free_energy_falls_along_the_flow_of_gradient_flow_models(law, flux):
         h = 1e-6
         dFdt = (disc.free_energy(phi + h * rate) - disc.free_energy(phi - h * rate)) / (2 * h)
         assert dFdt < 0
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_resume_after_sigkill_is_bit_identical_for_every_law(tmp_path, law):
+    """A run of each law killed with SIGKILL mid-way and resumed equals the uninterrupted run."""
+    import subprocess
+    import sys
+
+    from gelphase.io import RunDirectory, open_run
+    from test_resume import _kill_after_rows
+
+    extra = "".join(f"{k} = {v!r}\n" for k, v in get_law(law).example.items())
+    cfg = tmp_path / "run.toml"
+    cfg.write_text(
+        "[parameters]\nphi_mean = 0.4\nchi = 3.0\nG = 0.01\nK = 0.01\nell = 2.0\n"
+        f'rheology = "{law}"\n{extra}'
+        "[grid]\nL = 200.0\n[time]\nt_end = 2e4\nper_decade = 20\n[initial]\nseed = 3\n"
+        "[solver]\ncheckpoint_interval = 0.0\n")
+    cli = [sys.executable, "-m", "gelphase.cli", "simulate", str(cfg), "--quiet", "-o"]
+    ref, out = tmp_path / "ref.nc", tmp_path / "out.nc"
+    subprocess.run(cli + [str(ref)], check=True)
+    _kill_after_rows(cli + [str(out)], RunDirectory(out).path, 40)
+    subprocess.run(cli + [str(out), "--resume"], check=True)
+    a, b = open_run(ref), open_run(out)
+    assert a.attrs["rheology"] == b.attrs["rheology"] == law
+    for name in ("phi", "sigma", "free_energy", "droplet_count"):
+        np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
