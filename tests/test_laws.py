@@ -223,3 +223,39 @@ def test_resume_after_sigkill_is_bit_identical_for_every_law(tmp_path, law):
     assert a.attrs["rheology"] == b.attrs["rheology"] == law
     for name in ("phi", "sigma", "free_energy", "droplet_count"):
         np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+
+
+KERNEL_SCRIPT = """
+import numpy as np
+from gelphase import Parameters
+from gelphase.discretisation import Discretisation
+from gelphase.grid import PeriodicGrid
+d = Discretisation(Parameters(phi_mean=0.4, chi=3, G=0.01, K=0.01, ell=2, rheology="gent", Jm=20),
+                   PeriodicGrid(20.0, 0.5))
+y = d.consistent_state(np.full(40, 0.4))
+print(float(np.abs(d.rhs(y)).max()), sum(d.kernels.rhs.stats.cache_hits.values()))
+"""
+
+
+def test_compiled_kernels_are_cached_on_disk(tmp_path):
+    """A second process loads the kernels from the cache; an unusable cache directory falls
+    back to compiling in memory with the same result."""
+    import os
+    import subprocess
+    import sys
+
+    def run(cache):
+        env = dict(os.environ, GELPHASE_CACHE_DIR=str(cache))
+        out = subprocess.run([sys.executable, "-c", KERNEL_SCRIPT], env=env, check=True,
+                             capture_output=True, text=True).stdout.split()
+        return float(out[0]), int(out[1])
+
+    first = run(tmp_path / "cache")
+    generated = list((tmp_path / "cache" / "kernels").glob("gelphase_kernels_gent_*.py"))
+    assert len(generated) == 1 and first[1] == 0
+    second = run(tmp_path / "cache")
+    assert second[1] >= 1  # loaded from the disk cache
+    blocked = tmp_path / "a-file"
+    blocked.write_text("not a directory")
+    fallback = run(blocked)
+    assert fallback[1] == 0 and fallback[0] == first[0] == second[0]

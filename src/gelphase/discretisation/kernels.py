@@ -1,16 +1,25 @@
 r"""Compiled kernels of the semi-discrete model, built from a law, a treatment and a flux form.
 
-:func:`compiled_kernels` is a closure factory (as py-pde's ``_make_pde_rhs_numba``): it compiles
+:func:`compiled_kernels` is a kernel factory (as py-pde's ``_make_pde_rhs_numba``): it binds
 the pointwise functions of the chosen :class:`~gelphase.model.laws.base.NetworkLaw`, its
 :class:`~gelphase.model.laws.base.Treatment` (or the local law for ``ell = 0``) and the
-:class:`~gelphase.model.fluxes.base.FluxForm` with numba, and returns the residual ``f(y)`` and
-its analytic Jacobian specialised to them: no branch on the modelling choice is left inside a
-loop. The numerical values (``chi``, ``ell``, ``phi0``, the law's arguments ``a``) are run-time
-arguments, so one compilation serves every parameter value; the result is memoised per process.
+:class:`~gelphase.model.fluxes.base.FluxForm` into the stencil of
+:mod:`gelphase.discretisation.stencil` and compiles it with numba: no branch on the modelling
+choice is left inside a loop. The numerical values (``chi``, ``ell``, ``phi0``, the law's
+arguments ``a``) are run-time arguments, so one compilation serves every parameter value.
 
-The stencil is the one documented in :mod:`gelphase.discretisation` (second order,
-conservative); :mod:`gelphase.discretisation.reference` writes the same residual with numpy
-array operations, and the tests compare the two.
+Compiled code is cached on disk, like the rest of gelphase's numba code: for each combination a
+small module binding the names and holding the stencil is written to the cache directory
+(``$GELPHASE_CACHE_DIR``, else ``$XDG_CACHE_HOME/gelphase`` or ``~/.cache/gelphase``, under
+``kernels/``) and compiled with ``numba.njit(cache=True)``. Its file name carries a hash of the
+stencil, of the source files of the law, treatment and flux form (with their base classes) and of
+the numba and Python versions, so any change compiles afresh. A combination whose classes cannot
+be imported by name (e.g. defined inside a function), or an unwritable cache directory, is
+compiled in memory instead (the same code, not cached). Within a process the kernels are
+memoised.
+
+:mod:`gelphase.discretisation.reference` writes the same residual with numpy array operations,
+and the tests compare the two.
 
 Kernel signatures::
 
@@ -24,14 +33,40 @@ d y_{(i+d) mod n, q}``.
 from __future__ import annotations
 
 import functools
+import hashlib
+import importlib
+import importlib.util
+import inspect
+import os
+import re
+import sys
+import tempfile
+from pathlib import Path
 from typing import NamedTuple
 
 import numba
 import numpy as np
 
 from ..model.laws.base import BulkOnly
+from . import stencil
 
-__all__ = ["Kernels", "compiled_kernels"]
+__all__ = ["Kernels", "compiled_kernels", "kernel_cache_directory"]
+
+#: the names the stencil expects, and where each comes from: (owner, attribute)
+_BINDINGS: tuple[tuple[str, str, str], ...] = (
+    ("energy", "law", "energy"),
+    ("stress", "law", "stress"),
+    ("stiffness", "law", "stiffness"),
+    ("mobility", "flux", "mobility"),
+    ("mobility_dphi", "flux", "mobility_dphi"),
+    ("mu_weight", "flux", "mu_weight"),
+    ("mu_weight_dphi", "flux", "mu_weight_dphi"),
+    ("source", "treatment", "source"),
+    ("source_dJ", "treatment", "source_dJ"),
+    ("source_daux", "treatment", "source_daux"),
+    ("nl_stress", "treatment", "stress"),
+    ("nl_stress_daux", "treatment", "stress_daux"),
+)
 
 
 class Kernels(NamedTuple):
@@ -41,192 +76,107 @@ class Kernels(NamedTuple):
     jacobian: object
 
 
+def kernel_cache_directory() -> Path:
+    """Directory of the generated kernel modules and their numba caches."""
+    root = os.environ.get("GELPHASE_CACHE_DIR")
+    if root:
+        return Path(root) / "kernels"
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "gelphase" / "kernels"
+
+
+def _importable(cls) -> bool:
+    module = sys.modules.get(cls.__module__)
+    obj = module
+    for part in cls.__qualname__.split("."):
+        obj = getattr(obj, part, None)
+    return obj is cls and "<locals>" not in cls.__qualname__
+
+
+def _source_files(*classes) -> list[str]:
+    files = set()
+    for cls in classes:
+        for klass in cls.__mro__:
+            if klass is object:
+                continue
+            try:
+                files.add(inspect.getsourcefile(klass))
+            except TypeError:
+                pass
+    return sorted(f for f in files if f)
+
+
+def _module_text(law, treatment, flux, local: bool, pressure: bool) -> str:
+    owners = {"law": law, "treatment": treatment, "flux": flux}
+    lines = [
+        f'"""gelphase kernels for {law.name} / {treatment.__name__} / flux {flux.name}; '
+        'generated from gelphase/discretisation/stencil.py."""',
+        "import numba",
+        "import numpy as np",
+    ]
+    for role, cls in owners.items():
+        lines.append(f"from {cls.__module__} import {cls.__qualname__.split('.')[0]} as _{role}_root")
+        lines.append(f"_{role} = _{role}_root" + "".join(
+            f".{p}" for p in cls.__qualname__.split(".")[1:]))
+    lines += [f"LOCAL = {local}", f"PRESSURE = {pressure}", "_jit = numba.njit(cache=True)"]
+    lines += [f"{name} = _jit(_{role}.{attr})" for name, role, attr in _BINDINGS]
+    body = Path(stencil.__file__).read_text()
+    body = body.split("import numpy as np", 1)[1]
+    body = re.sub(r"^def ", "@_jit\ndef ", body, flags=re.MULTILINE)
+    return "\n".join(lines) + "\n" + body
+
+
+def _load_cached(law, treatment, flux, local: bool, pressure: bool):
+    """The generated, disk-cached kernel module, or None where that is not possible."""
+    if not all(_importable(c) for c in (law, treatment, flux)):
+        return None
+    text = _module_text(law, treatment, flux, local, pressure)
+    digest = hashlib.sha256(text.encode())
+    for path in _source_files(law, treatment, flux):
+        digest.update(Path(path).read_bytes())
+    digest.update(f"{numba.__version__} {sys.version}".encode())
+    tag = re.sub(r"\W", "_", f"{law.name}_{treatment.__name__}_{flux.name}")
+    name = f"gelphase_kernels_{tag}_{digest.hexdigest()[:16]}"
+    directory = kernel_cache_directory()
+    path = directory / f"{name}.py"
+    try:
+        if not path.exists():
+            directory.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=directory, suffix=".tmp")
+            with os.fdopen(fd, "w") as fh:
+                fh.write(text)
+            os.replace(tmp, path)
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    except OSError:
+        return None
+    return module
+
+
+def _compile_in_memory(law, treatment, flux, local: bool, pressure: bool):
+    owners = {"law": law, "treatment": treatment, "flux": flux}
+    jit = numba.njit(cache=False)
+    namespace = {"np": np, "LOCAL": local, "PRESSURE": pressure}
+    namespace.update({name: jit(getattr(owners[role], attr)) for name, role, attr in _BINDINGS})
+    source = Path(stencil.__file__).read_text()
+    exec(compile(source, stencil.__file__, "exec"), namespace)  # noqa: S102 - our own stencil
+    for name in ("potentials", "rhs", "jacobian"):
+        namespace[name] = jit(namespace[name])
+    return namespace
+
+
 @functools.cache
 def compiled_kernels(law, treatment, flux) -> Kernels:
-    """Compile ``f(y)`` and ``df/dy`` for a law, its treatment (None: local) and a flux form."""
-    jit = numba.njit(cache=False)
+    """Compiled ``f(y)`` and ``df/dy`` for a law, its treatment (None: local) and a flux form."""
     local = treatment is None
     pressure = bool(flux.pressure_form) and local
-    energy = jit(law.energy)
-    stress = jit(law.stress)
-    stiffness = jit(law.stiffness)
-    mobility = jit(flux.mobility)
-    mobility_dphi = jit(flux.mobility_dphi)
-    mu_weight = jit(flux.mu_weight)
-    mu_weight_dphi = jit(flux.mu_weight_dphi)
-    # for the local law the treatment functions are never called (its branches are compiled
+    # for the local law the treatment functions are never called (their branches are compiled
     # away); the shear-free treatment stands in so that every name has a compiled function
-    functions = BulkOnly if local else treatment
-    src = jit(functions.source)
-    src_dJ = jit(functions.source_dJ)
-    src_daux = jit(functions.source_daux)
-    nl_stress = jit(functions.stress)
-    nl_stress_daux = jit(functions.stress_daux)
-
-    @jit
-    def potentials(y, b, n, dx, chi, phi0, a, mu, sig, J):
-        """Chemical potential mu, the elastic driving field sig and the swelling J."""
-        inv_dx2 = 1.0 / (dx * dx)
-        log_phi0 = np.log(phi0)
-        for i in range(n):
-            ip = i + 1 if i + 1 < n else 0
-            im = i - 1 if i > 0 else n - 1
-            ph = y[i * b]
-            lph = np.log(ph)
-            mu[i] = (np.log(1.0 - ph) - lph - chi * (1.0 - 2.0 * ph)
-                     + (y[ip * b] - 2.0 * ph + y[im * b]) * inv_dx2)
-            Ji = phi0 / ph
-            J[i] = Ji
-            if local:
-                if pressure:  # elastic pressure p = (W - J W') / phi0
-                    sig[i] = (energy(Ji, log_phi0 - lph, a) - Ji * stress(Ji, a)) / phi0
-                else:
-                    sig[i] = stress(Ji, a)
-            else:
-                sig[i] = nl_stress(y, i * b, a)
-
-    @jit
-    def rhs(y, out, b, n, dx, chi, ell, phi0, a):
-        """phi_t = (F_{i+1/2} - F_{i-1/2}) / dx on phi rows, Helmholtz residuals on the others."""
-        inv_dx = 1.0 / dx
-        inv_dx2 = inv_dx * inv_dx
-        mu = np.empty(n)
-        sig = np.empty(n)
-        J = np.empty(n)
-        potentials(y, b, n, dx, chi, phi0, a, mu, sig, J)
-        # flux through the half point i+1/2; the one through i-1/2 is carried from the step before
-        prev = 0.0
-        for i in range(-1, n):
-            j = i if i >= 0 else n - 1
-            jp = j + 1 if j + 1 < n else 0
-            ph = 0.5 * (y[j * b] + y[jp * b])
-            dmu = mu[jp] - mu[j]
-            ds = sig[jp] - sig[j]
-            if pressure:
-                q = mu_weight(ph) * (dmu - ds)
-            else:
-                q = mu_weight(ph) * dmu + ds
-            f = -mobility(ph) * q * inv_dx
-            if i >= 0:
-                out[i * b] = (f - prev) * inv_dx
-            prev = f
-        if local:
-            return
-        c = ell * ell * inv_dx2
-        for i in range(n):
-            ip = i + 1 if i + 1 < n else 0
-            im = i - 1 if i > 0 else n - 1
-            Ji = J[i]
-            jhp = 0.5 * (Ji + J[ip])
-            jhm = 0.5 * (J[im] + Ji)
-            cJ = c * Ji
-            k = i * b
-            for f in range(1, b):
-                u = y[k + f]
-                out[k + f] = (src(f, Ji, y, k, a) - u
-                              + cJ * (jhp * (y[ip * b + f] - u) - jhm * (u - y[im * b + f])))
-
-    @jit
-    def jacobian(y, blocks, b, n, dx, chi, ell, phi0, a):
-        """Analytic Jacobian df/dy in cyclic block-banded storage."""
-        blocks[:] = 0.0
-        mu = np.empty(n)
-        sig = np.empty(n)
-        J = np.empty(n)
-        potentials(y, b, n, dx, chi, phi0, a, mu, sig, J)
-        inv_dx = 1.0 / dx
-        inv_dx2 = inv_dx * inv_dx
-        # d mu_i / d phi_i and d(driving)_i / d phi_i for the local law
-        dmu0 = np.empty(n)
-        dsig = np.empty(n)
-        for i in range(n):
-            ph = y[i * b]
-            dmu0[i] = -1.0 / (1.0 - ph) - 1.0 / ph + 2.0 * chi - 2.0 * inv_dx2
-            if local:
-                Ji = J[i]
-                W2 = stiffness(Ji, a)
-                if pressure:
-                    dsig[i] = Ji * W2 / (ph * ph)  # dp/dphi
-                else:
-                    dsig[i] = -W2 * Ji / ph  # dsigma/dphi
-            else:
-                dsig[i] = 0.0
-        dphi = np.empty(4)  # d F_{j+1/2} / d phi_{j-1 .. j+2}
-        daux = np.zeros((2, 4))  # d F_{j+1/2} / d aux_{j, j+1}
-        for j in range(n):
-            jp = j + 1 if j + 1 < n else 0
-            ph = 0.5 * (y[j * b] + y[jp * b])
-            mob = mobility(ph)
-            dmob = 0.5 * mobility_dphi(ph)
-            cw = mu_weight(ph)
-            dcw = 0.5 * mu_weight_dphi(ph)
-            dmu = mu[jp] - mu[j]
-            ds = sig[jp] - sig[j]
-            # d(dmu)/d phi_{j-1..j+2}
-            g0 = -inv_dx2
-            g1 = inv_dx2 - dmu0[j]
-            g2 = dmu0[jp] - inv_dx2
-            g3 = inv_dx2
-            if pressure:
-                q = cw * (dmu - ds)
-                dq0 = cw * g0
-                dq1 = dcw * (dmu - ds) + cw * (g1 + dsig[j])
-                dq2 = dcw * (dmu - ds) + cw * (g2 - dsig[jp])
-                dq3 = cw * g3
-            else:
-                q = cw * dmu + ds
-                dq0 = cw * g0
-                dq1 = dcw * dmu + cw * g1 - dsig[j]
-                dq2 = dcw * dmu + cw * g2 + dsig[jp]
-                dq3 = cw * g3
-            c = -inv_dx
-            dphi[0] = c * mob * dq0
-            dphi[1] = c * (dmob * q + mob * dq1)
-            dphi[2] = c * (dmob * q + mob * dq2)
-            dphi[3] = c * mob * dq3
-            if not local:
-                for f in range(1, b):
-                    daux[0, f] = c * mob * (-nl_stress_daux(f, y, j * b, a))
-                    daux[1, f] = c * mob * nl_stress_daux(f, y, jp * b, a)
-            # scatter: row j gets +F_j/dx (offsets -1..2), row j+1 gets -F_j/dx (offsets -2..1)
-            for o in range(4):
-                blocks[j, o + 1, 0, 0] += dphi[o] * inv_dx
-                blocks[jp, o, 0, 0] -= dphi[o] * inv_dx
-            for f in range(1, b):
-                blocks[j, 2, 0, f] += daux[0, f] * inv_dx
-                blocks[j, 3, 0, f] += daux[1, f] * inv_dx
-                blocks[jp, 1, 0, f] -= daux[0, f] * inv_dx
-                blocks[jp, 2, 0, f] -= daux[1, f] * inv_dx
-        if local:
-            return
-        c2 = ell * ell / (dx * dx)
-        for i in range(n):
-            ip = i + 1 if i + 1 < n else 0
-            im = i - 1 if i > 0 else n - 1
-            Ji = J[i]
-            Jp = J[ip]
-            Jm = J[im]
-            dJ = -Ji / y[i * b]
-            dJp = -Jp / y[ip * b]
-            dJm = -Jm / y[im * b]
-            jhp = 0.5 * (Ji + Jp)
-            jhm = 0.5 * (Jm + Ji)
-            k = i * b
-            for f in range(1, b):
-                for g in range(1, b):
-                    blocks[i, 2, f, g] += src_daux(f, g, Ji, y, k, a)
-                u = y[k + f]
-                up = y[ip * b + f]
-                um = y[im * b + f]
-                t = jhp * (up - u) - jhm * (u - um)
-                blocks[i, 3, f, f] += c2 * Ji * jhp
-                blocks[i, 1, f, f] += c2 * Ji * jhm
-                blocks[i, 2, f, f] += -1.0 - c2 * Ji * (jhp + jhm)
-                g_J = src_dJ(f, Ji, y, k, a) + c2 * t + c2 * Ji * 0.5 * ((up - u) - (u - um))
-                g_Jp = c2 * Ji * 0.5 * (up - u)
-                g_Jm = -c2 * Ji * 0.5 * (u - um)
-                blocks[i, 2, f, 0] += g_J * dJ
-                blocks[i, 3, f, 0] += g_Jp * dJp
-                blocks[i, 1, f, 0] += g_Jm * dJm
-
-    return Kernels(rhs, jacobian)
+    treatment = BulkOnly if local else treatment
+    module = _load_cached(law, treatment, flux, local, pressure)
+    if module is not None:
+        return Kernels(module.rhs, module.jacobian)
+    namespace = _compile_in_memory(law, treatment, flux, local, pressure)
+    return Kernels(namespace["rhs"], namespace["jacobian"])
