@@ -67,7 +67,7 @@ def strict_arrest(times: ArrayLikeF, counts: ArrayLikeF, decade_fraction: float 
 
 def onset_time(times: ArrayLikeF, free_energy: ArrayLikeF, fraction: float = 0.5,
                min_change: float = 1e-3) -> NDArray:
-    """Onset of phase separation: first time |F(t) - F(0)| reaches ``fraction`` of its maximum.
+    """Onset of phase separation: first time ``|F(t) - F(0)|`` reaches ``fraction`` of its maximum.
 
     The droplet count cannot define the onset (the initial noise already crosses the
     threshold phi_mean many times); the free energy changes by a large amount only when
