@@ -47,8 +47,10 @@ myst_heading_anchors = 3
 autosummary_generate = True
 autosummary_imported_members = False
 autodoc_member_order = "bysource"
-# inherited members are filtered by gelphase_api: only those of private bases are shown
-autodoc_default_options = {"members": True, "inherited-members": True, "show-inheritance": True}
+# gelphase_api adds "inherited-members": a class shows the members of its private bases
+# (pydantic's model_config is documented by pydantic)
+autodoc_default_options = {"members": True, "show-inheritance": True,
+                           "exclude-members": "model_config"}
 # no annotations in signatures: the numpydoc sections give each parameter's type in words, and
 # autodoc would expand numpy's aliases (ArrayLike is a union of a dozen types)
 autodoc_typehints = "none"

@@ -31,32 +31,51 @@ _listing: dict[str, str] = {}
 
 
 # ---------------------------------------------------------------------------- which members
-def _note_owner(app, what, name, obj, options, lines) -> None:
-    # fired for a module's or class's docstring before autodoc lists its members
+def _note_module(app, what, name, obj, options, lines) -> None:
+    # fired for a module's docstring before autodoc lists the module's members
     if what == "module":
         _listing["module"] = name
-    elif what in ("class", "exception"):
-        _listing["class"] = obj
 
 
 def _is_private_base(cls: type) -> bool:
     return cls.__module__.split(".")[0] == PACKAGE and cls.__name__.startswith("_")
 
 
+def _public_modules() -> list[types.ModuleType]:
+    import pkgutil
+
+    package = importlib.import_module(PACKAGE)
+    modules = [package]
+    for info in pkgutil.walk_packages(package.__path__, PACKAGE + "."):
+        if not any(part.startswith("_") for part in info.name.split(".")):
+            modules.append(importlib.import_module(info.name))
+    return modules
+
+
+def inherited_from_elsewhere() -> set[str]:
+    """Names of every base class of a gelphase class, except gelphase's private ones.
+
+    Given as autodoc's ``inherited-members`` option, it means: a class shows the members it
+    defines and those of its private bases (``Parameters`` has its methods from
+    ``_ParametersMethods``); a member inherited from any other class is documented there.
+    """
+    names = {"object"}
+    for module in _public_modules():
+        for value in vars(module).values():
+            if inspect.isclass(value) and value.__module__.split(".")[0] == PACKAGE:
+                names.update(b.__name__ for b in value.__mro__[1:] if not _is_private_base(b))
+    return names
+
+
+def _config_inited(app, config) -> None:
+    options = dict(config.autodoc_default_options)
+    options["inherited-members"] = ",".join(sorted(inherited_from_elsewhere()))
+    config.autodoc_default_options = options
+
+
 def _skip_member(app, what, name, obj, skip, options) -> bool | None:
     if skip:
         return None
-    if what in ("class", "exception"):
-        # members are listed with inherited ones (autodoc_default_options): keep those defined
-        # by the class itself or by a private gelphase base (``Parameters`` gets its methods
-        # from ``_ParametersMethods``); the others are documented with the base that defines them
-        cls = _listing.get("class")
-        if not inspect.isclass(cls):
-            return None
-        owner = next((c for c in cls.__mro__ if name in vars(c)), None)
-        if owner is None or owner is cls or _is_private_base(owner):
-            return None
-        return True
     if what != "module":
         return None
     if isinstance(obj, types.GenericAlias):
@@ -218,7 +237,8 @@ def _missing_reference(app, env, node, contnode):
 
 
 def setup(app):
-    app.connect("autodoc-process-docstring", _note_owner)
+    app.connect("config-inited", _config_inited)
+    app.connect("autodoc-process-docstring", _note_module)
     app.connect("autodoc-skip-member", _skip_member)
     app.connect("autodoc-process-bases", _process_bases)
     app.connect("missing-reference", _missing_reference)
