@@ -53,7 +53,7 @@ def test_tables_list_every_registered_name(flux_z):
         assert f"``{name}``" in parameters
     laws = tables.laws_table()
     for name in registered_laws():
-        assert f"``{name!r}``" in laws and get_law(name).description.split(":")[0] in laws
+        assert f"``{name!r}``" in laws and f".{get_law(name).__qualname__}`" in laws
     for name in registered_integrators():
         assert f"``{name!r}``" in tables.integrators_table()
     # a flux form registered after import shows up, without editing any page
