@@ -81,7 +81,7 @@ def droplet_onset_time(times: ArrayLikeF, counts: ArrayLikeF) -> NDArray:
 
 def onset_time(times: ArrayLikeF, free_energy: ArrayLikeF, fraction: float = 0.5,
                min_change: float = 1e-3) -> NDArray:
-    """Onset by the free energy: first time |F(t) - F(0)| reaches ``fraction`` of its maximum.
+    """Onset by the free energy: first time ``|F(t) - F(0)|`` reaches ``fraction`` of its maximum.
 
     A cross-check of :func:`droplet_onset_time`: the free energy changes by a large amount only
     when the profile separates. Runs whose free energy changes by less than ``min_change`` per unit
