@@ -101,3 +101,14 @@ def test_sweep_rejects_Jm_without_gent():
             "axes": {"Jm": [10.0]},
             "grid": {"L": 60.0}, "time": {"t_end": 10.0},
         })
+
+
+def test_show_prints_the_law_and_its_parameters(tmp_path, capsys):
+    from gelphase import simulate
+
+    path = tmp_path / "gent.nc"
+    simulate(Parameters(phi_mean=0.4, chi=3.0, G=0.01, K=0.01, ell=2.0, rheology="gent", Jm=20.0),
+             L=50.0, t_end=10.0, progress=False, output=path)
+    assert main(["show", str(path)]) == 0
+    line = next(l for l in capsys.readouterr().out.splitlines() if l.startswith("parameters:"))
+    assert line.endswith("flux=A, stress=paper, rheology=gent, Jm=20.0")

@@ -20,12 +20,14 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 def summary(ds: xr.Dataset, path: str = "") -> str:
     """Human-readable summary of a run dataset."""
+    from ..parameters import parameter_specs
+
     a = ds.attrs
     t = ds.time.values
     mass = ds.mass.values
     lines = [
         f"run {path}".rstrip() + f"  [{a.get('status', '?')}]  gelphase {a.get('gelphase_version', '?')}",
-        "parameters: " + ", ".join(f"{k}={a[k]}" for k in ("phi_mean", "chi", "G", "K", "ell", "phi0", "flux", "stress") if k in a),
+        "parameters: " + ", ".join(f"{k}={a[k]}" for k in parameter_specs() if k in a),
         f"grid: L={a.get('L')}, dx={a.get('dx')}, N={a.get('N')}; seed={a.get('seed')}, noise={a.get('noise')}",
         f"times: {t.size} outputs, t = {t[0]:g} .. {t[-1]:g}",
         f"droplets at the last output: {int(ds.droplet_count.values[-1])} "
