@@ -30,6 +30,25 @@ Stability coefficients
 About a homogeneous state ``J = Jb`` every treatment's stress responds as
 ``delta sigma = (b1 E + b2 E^2) delta J`` (:meth:`NetworkLaw.linear_response`), which is the
 form the closed forms of :mod:`gelphase.stability` are written for (``b1, b2 >= 0``).
+
+Two dimensions (plane strain)
+-----------------------------
+A law that also has a two-dimensional form (``two_dimensional = True``; the model is derived in
+``docs/model2d.md``) provides it in invariants of the deformation gradient ``F`` (2 x 2, with
+``F33 = 1``, so ``I1 - 3 = F:F - 2``) and of its kernel-smoothed ``gF``, where
+``g = (1 - ell^2 Laplacian_X)^-1`` acts in the reference frame:
+
+``energy_2d(i1, J, a)``
+    the local strain energy ``W(F)`` per reference area, ``i1 = F:F - 2``;
+``nonlocal_energy_2d(c, y, J, Jt, a)``
+    the non-local energy density ``e`` with ``c = F:gF - 2``, ``y = gF:gF - 2``, ``Jt = gJ``;
+    ``e(i1, i1, J, J) = energy_2d(i1, J)`` (``ell = 0``), and under uniaxial strain
+    ``F = diag(J, 1)`` (``c = J Jt - 1``, ``y = Jt^2 - 1``) it is the 1D
+    :meth:`NetworkLaw.nonlocal_energy`;
+``nonlocal_energy_2d_gradient``, ``nonlocal_energy_2d_hessian``
+    its first and second partial derivatives in the order ``(c, y, J, Jt)``;
+``admissible_2d(y, J, Jt, a)``
+    the admissible set.
 """
 
 from __future__ import annotations
@@ -202,6 +221,38 @@ class NetworkLaw:
         ``stress`` may be a string or an array of treatment names; arrays broadcast.
         """
         raise NotImplementedError  # pragma: no cover - interface
+
+    # ------------------------------------------------------------------ two dimensions
+    #: True if the law provides the plane-strain (2D) methods below
+    two_dimensional: ClassVar[bool] = False
+    #: the admissible set of the 2D law in words (error messages)
+    admissible_rule_2d: ClassVar[str] = "J > 0 and gJ > 0"
+
+    @staticmethod
+    def energy_2d(i1, J, a):  # pragma: no cover - interface
+        """Local plane-strain energy W(F) per reference area, ``i1 = I1 - 3 = F:F - 2``."""
+        raise NotImplementedError
+
+    @staticmethod
+    def nonlocal_energy_2d(c, y, J, Jt, a):  # pragma: no cover - interface
+        """Non-local 2D density e(c, y, J, J~): ``c = F:gF - 2``, ``y = gF:gF - 2``, ``Jt = gJ``."""
+        raise NotImplementedError
+
+    @staticmethod
+    def nonlocal_energy_2d_gradient(c, y, J, Jt, a):  # pragma: no cover - interface
+        """``(e_c, e_y, e_J, e_Jt)``: first partial derivatives of :meth:`nonlocal_energy_2d`."""
+        raise NotImplementedError
+
+    @staticmethod
+    def nonlocal_energy_2d_hessian(c, y, J, Jt, a):  # pragma: no cover - interface
+        """Second partial derivatives of :meth:`nonlocal_energy_2d`, a 4 x 4 nested tuple in the
+        order ``(c, y, J, Jt)`` (symmetric)."""
+        raise NotImplementedError
+
+    @staticmethod
+    def admissible_2d(y, J, Jt, a):
+        """Boolean (array): is the 2D state admissible (``y = gF:gF - 2``, ``Jt = gJ``)?"""
+        return (J > 0.0) & (Jt > 0.0)
 
 
 def registered_laws() -> tuple[str, ...]:

@@ -34,6 +34,19 @@ Non-local treatments (the neo-Hookean fields ``s1``, ``Jt``, ``v``):
   The admissible set is then ``J~^2 - 1 < J_m``: the limit applies to the smoothed swelling,
   so a domain narrower than ``ell`` may swell locally past ``sqrt(1 + J_m)``; with the
   ``"paper"`` treatment (and for ``ell = 0``) it applies to the local swelling ``J``.
+
+Two dimensions (plane strain, ``docs/model2d.md``): the 3D energy above with ``I1 - 3 = F:F - 2``,
+and the non-local energy of the neo-Hookean law plus the stiffening excess of the smoothed
+deformation gradient,
+
+.. math::
+
+    e = \frac G2 (F:gF - 2) - G\log(gJ) + \frac K2 (J - 1)\,g(J - 1) + G\,\delta(gF:gF - 2),
+    \qquad \delta(y) = -\frac{J_m}2\log\Bigl(1 - \frac y{J_m}\Bigr) - \frac y2 ,
+
+so ``Delta(J~) = delta(J~^2 - 1)``: for ``F = diag(J, 1)`` (``gF:gF - 2 = J~^2 - 1``) it is the 1D
+variational density, and for ``ell = 0`` the local 2D Gent law. ``delta'(y) = y / (2 (J_m - y))``,
+``delta''(y) = J_m / (2 (J_m - y)^2)``. Admissible: ``gF:gF - 2 < J_m``.
 """
 
 from __future__ import annotations
@@ -154,3 +167,37 @@ class Gent(NetworkLaw):
         b1 = np.where(variational, G + K, cls.stiffness(Jb, a))
         b2 = np.where(variational, G * (1.0 / (Jb * Jb) + excess_curvature), 0.0)
         return b1, b2
+
+    # ------------------------------------------------------------------ two dimensions
+    two_dimensional = True
+    admissible_rule_2d = "gF:gF - 2 < Jm (I1 - 3 of the smoothed deformation below Jm)"
+
+    @staticmethod
+    def energy_2d(i1, J, a):
+        return (-0.5 * a[0] * a[2] * np.log1p(-i1 / a[2]) - a[0] * np.log(J)
+                + 0.5 * a[1] * (J - 1.0) ** 2)
+
+    @staticmethod
+    def nonlocal_energy_2d(c, y, J, Jt, a):
+        excess = -0.5 * a[2] * np.log1p(-y / a[2]) - 0.5 * y
+        return (0.5 * a[0] * c - a[0] * np.log(Jt) + 0.5 * a[1] * (J - 1.0) * (Jt - 1.0)
+                + a[0] * excess)
+
+    @staticmethod
+    def nonlocal_energy_2d_gradient(c, y, J, Jt, a):
+        G, K, Jm = a[0], a[1], a[2]
+        return (0.5 * G, 0.5 * G * y / (Jm - y), 0.5 * K * (Jt - 1.0),
+                -G / Jt + 0.5 * K * (J - 1.0))
+
+    @staticmethod
+    def nonlocal_energy_2d_hessian(c, y, J, Jt, a):
+        G, K, Jm = a[0], a[1], a[2]
+        D = Jm - y
+        return ((0.0, 0.0, 0.0, 0.0),
+                (0.0, 0.5 * G * Jm / (D * D), 0.0, 0.0),
+                (0.0, 0.0, 0.0, 0.5 * K),
+                (0.0, 0.0, 0.5 * K, G / (Jt * Jt)))
+
+    @staticmethod
+    def admissible_2d(y, J, Jt, a):
+        return (J > 0.0) & (Jt > 0.0) & (y < a[2])

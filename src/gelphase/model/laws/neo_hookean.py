@@ -17,6 +17,15 @@ Non-local treatments (smoothed fields ``s1``, ``Jt`` = J~, ``v``):
 
 Linear response about ``Jb``: paper ``b1 = W''(Jb)``, ``b2 = 0``; variational ``b1 = G + K``,
 ``b2 = G / Jb^2``.
+
+Two dimensions (plane strain, ``docs/model2d.md``): ``W = G/2 (I1 - 3 - 2 log J) + K/2 (J - 1)^2``
+with ``I1 - 3 = F:F - 2``, and the non-local energy
+
+.. math::
+
+    e = \frac G2 (F:gF - 2) - G\log(gJ) + \frac K2 (J - 1)\,g(J - 1),
+
+which for ``F = diag(J, 1)`` (``F:gF - 2 = J J~ - 1``) is the 1D density above.
 """
 
 from __future__ import annotations
@@ -132,3 +141,27 @@ class NeoHookean(NetworkLaw):
         b1 = np.where(variational, G + K, cls.stiffness(Jb, a))
         b2 = np.where(variational, G / (Jb * Jb), 0.0)
         return b1, b2
+
+    # ------------------------------------------------------------------ two dimensions
+    two_dimensional = True
+
+    @staticmethod
+    def energy_2d(i1, J, a):
+        return 0.5 * a[0] * i1 - a[0] * np.log(J) + 0.5 * a[1] * (J - 1.0) ** 2
+
+    @staticmethod
+    def nonlocal_energy_2d(c, y, J, Jt, a):
+        return 0.5 * a[0] * c - a[0] * np.log(Jt) + 0.5 * a[1] * (J - 1.0) * (Jt - 1.0)
+
+    @staticmethod
+    def nonlocal_energy_2d_gradient(c, y, J, Jt, a):
+        G, K = a[0], a[1]
+        return 0.5 * G, 0.0, 0.5 * K * (Jt - 1.0), -G / Jt + 0.5 * K * (J - 1.0)
+
+    @staticmethod
+    def nonlocal_energy_2d_hessian(c, y, J, Jt, a):
+        G, K = a[0], a[1]
+        return ((0.0, 0.0, 0.0, 0.0),
+                (0.0, 0.0, 0.0, 0.0),
+                (0.0, 0.0, 0.0, 0.5 * K),
+                (0.0, 0.0, 0.5 * K, G / (Jt * Jt)))

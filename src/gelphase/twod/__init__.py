@@ -1,0 +1,29 @@
+"""gelphase in two dimensions: the model on a periodic Lagrangian reference cell (plane strain).
+
+This package holds the two-dimensional model derived in ``docs/model2d.md``: a network that
+deforms as ``x = Fbar X + u(X, t)`` on a periodic reference cell with a prescribed mean
+deformation gradient ``Fbar``, the Flory-Huggins and gradient energy of the mixture in the current
+frame, the variational non-local network energy of a law plug-in (neo-Hookean, Gent), and the
+poroelastic dynamics from Onsager's principle (Darcy friction, incompressible mixture, mechanical
+equilibrium at every instant), which reduces exactly to the 1D model with flux form A.
+
+Modules
+-------
+``model``
+    the base states (``"isotropic"``: ``Fbar = sqrt(J) I``; ``"confined"``: ``Fbar = diag(J, 1)``,
+    the 1D setting), reference axes and the parameter rules of the 2D model (flux form ``"A"``,
+    stress ``"variational"``, a law with a 2D form).
+``stability``
+    growth rates of the homogeneous states for any reference wavevector, instability cases,
+    most unstable wavenumbers, bands and spinodals.
+
+The 2D discretisation and solver are not part of this package yet.
+"""
+
+from .model import BASE_STATES, mean_deformation, principal_stretches, resolve_parameters
+from .stability import growth_rate, growth_rate_wavevector, summary
+
+__all__ = [
+    "BASE_STATES", "mean_deformation", "principal_stretches", "resolve_parameters",
+    "growth_rate", "growth_rate_wavevector", "summary",
+]
