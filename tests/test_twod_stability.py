@@ -201,6 +201,44 @@ def test_growth_rate_against_a_pseudo_spectral_linearisation(law, base, K, ell, 
     assert np.allclose(mm.D, D, rtol=1e-10, atol=1e-12 * np.abs(D).max())
 
 
+@pytest.mark.parametrize("law", ["neo-hookean", "gent"])
+def test_x2_independent_confined_states_are_the_1d_model(law):
+    """Nonlinear part of the reduction (docs/model2d.md, section 4) at a strongly inhomogeneous
+    state: the 2D energy is L2 times the 1D energy (1D law densities, 1D Helmholtz smoothing,
+    lab-frame mixing energy), and a shear u2(X1) raises it at second order only."""
+    p = _params(law, ell=1.7, phi0=0.9, Jm=12.0)
+    lawc = get_law(law)
+    Jb = p["phi0"] / p["phi_mean"]
+    n = 32
+    cell = _Cell((2 * np.pi / 40.0, 0.0), n=n)
+    cell.L[1] = 3.0  # any width
+    cell.area = cell.L[0] * cell.L[1]
+    X1 = np.arange(n) * cell.L[0] / n
+    u1 = 3.0 * np.sin(2 * np.pi * X1 / cell.L[0]) + 1.0 * np.cos(6 * np.pi * X1 / cell.L[0])
+    u = np.array([np.repeat(u1[:, None], n, 1), np.zeros((n, n))])
+    Fbar = mean_deformation("confined", Jb)
+    E2 = _energy(cell, Fbar, u, p, lawc)
+    # the 1D energy of the same state, from the 1D law
+    q = 2 * np.pi * np.fft.fftfreq(n, cell.L[0] / n)
+    d = lambda f: np.real(np.fft.ifft(1j * q * np.fft.fft(f)))  # noqa: E731
+    g = lambda f: np.real(np.fft.ifft(np.fft.fft(f) / (1 + p["ell"] ** 2 * q * q)))  # noqa: E731
+    J = Jb + d(u1)
+    assert J.min() > 1.0 and J.max() / J.min() > 1.5
+    phi = p["phi0"] / J
+    phi_x = d(phi) / J  # d/dx = (1/J) d/dX
+    density = J * (_fh(phi, p["chi"]) + 0.5 * phi_x**2) + lawc.nonlocal_energy(J, g(J), lawc.arguments(p))
+    E1 = density.sum() * cell.L[0] / n
+    assert E2 == pytest.approx(cell.L[1] * E1, rel=1e-13)
+    # a shear u2 = eps b(X1) of the layers: no first-order change (the mirror symmetry
+    # x2 -> -x2) and a positive second-order one, as the proof's energy identity says
+    b = np.repeat((np.cos(2 * np.pi * X1 / cell.L[0]) + 0.5 * np.sin(4 * np.pi * X1 / cell.L[0]))
+                  [:, None], n, 1)
+    h = 1e-3
+    Ep, Em = (_energy(cell, Fbar, u + np.array([0 * b, s_ * h * b]), p, lawc) for s_ in (1, -1))
+    assert abs(Ep - Em) < 1e-12 * abs(E2)
+    assert (Ep + Em - 2 * E2) / h**2 > 0
+
+
 # ------------------------------------------------------------------ the local limit
 def _local_growth(K, p, base, law):
     """ell = 0: the elastic Hessian from the acoustic tensor of the local law W(F) (finite
