@@ -112,7 +112,7 @@ class _Cell:
 
 
 def _energy(cell, Fbar, u, p, law):
-    """The nonlinear free energy of the 2D model (docs/model2d.md, section 2), evaluated directly."""
+    """The nonlinear free energy of the 2D model (docs/model2d.md, section 2), directly."""
     F = np.array([[Fbar[i, j] + cell.d(u[i], j) for j in range(2)] for i in range(2)])
     J = F[0, 0] * F[1, 1] - F[0, 1] * F[1, 0]
     phi = p["phi0"] / J
@@ -130,7 +130,8 @@ def _energy(cell, Fbar, u, p, law):
 
 def _hessian(cell, Fbar, p, law, h=3e-3):
     """2 x 2 second variation of the energy along u = a cos(K.X) (Richardson-extrapolated)."""
-    E = lambda a: _energy(cell, Fbar, np.array([a[0] * cell.mode, a[1] * cell.mode]), p, law)  # noqa: E731
+    def E(a):
+        return _energy(cell, Fbar, np.array([a[0] * cell.mode, a[1] * cell.mode]), p, law)
 
     def d2(v, w, step):
         return (E(step * (v + w)) - E(step * (v - w)) - E(step * (w - v))
@@ -226,7 +227,8 @@ def test_x2_independent_confined_states_are_the_1d_model(law):
     assert J.min() > 1.0 and J.max() / J.min() > 1.5
     phi = p["phi0"] / J
     phi_x = d(phi) / J  # d/dx = (1/J) d/dX
-    density = J * (_fh(phi, p["chi"]) + 0.5 * phi_x**2) + lawc.nonlocal_energy(J, g(J), lawc.arguments(p))
+    network = lawc.nonlocal_energy(J, g(J), lawc.arguments(p))
+    density = J * (_fh(phi, p["chi"]) + 0.5 * phi_x**2) + network
     E1 = density.sum() * cell.L[0] / n
     assert E2 == pytest.approx(cell.L[1] * E1, rel=1e-13)
     # a shear u2 = eps b(X1) of the layers: no first-order change (the mirror symmetry

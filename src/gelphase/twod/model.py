@@ -68,7 +68,7 @@ def check_direction(direction: Any) -> int:
 
 
 def principal_stretches(base: str, J_mean: ArrayLike) -> tuple[NDArray, NDArray]:
-    r"""``(mu1, mu2)`` of the diagonal mean deformation :math:`\bar F = \mathrm{diag}(\mu_1, \mu_2)`."""
+    r"""``(mu1, mu2)``: the mean deformation is :math:`\bar F = \mathrm{diag}(\mu_1, \mu_2)`."""
     base = check_base(base)
     J = np.asarray(J_mean, dtype=float)
     if base == "isotropic":

@@ -10,9 +10,10 @@ a displacement :math:`\delta u = \hat a\,e^{iK\cdot X + st}` with a *reference* 
 Modes
 -----
 For each :math:`K` the second variation of the free energy is a 2 x 2 matrix :math:`H(K)`
-(:func:`mode_matrices`) and the Darcy dissipation is :math:`D = \bar J\,\hat k\hat k^T/(1-\bar\phi)`:
-only the longitudinal (volume-changing, :math:`\hat a\parallel\hat k`) component of the network
-velocity moves solvent. Onsager's linear dynamics :math:`D\dot a = -Ha` has
+(:func:`mode_matrices`) and the Darcy dissipation is
+:math:`D = \bar J\,\hat k\hat k^T/(1-\bar\phi)`: only the longitudinal (volume-changing,
+:math:`\hat a\parallel\hat k`) component of the network velocity moves solvent. Onsager's
+linear dynamics :math:`D\dot a = -Ha` has
 
 * **one longitudinal branch**, relaxing through Darcy flow, with growth rate
 
@@ -243,7 +244,7 @@ def _T(u, m: _Mode):
 
 
 def _polynomial(m: _Mode) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-    """``(t0, t1, t2, closed)``: T = t0 + t1 E + t2 E^2 where ``closed`` (no transverse coupling)."""
+    """``(t0, t1, t2, closed)``: T = t0 + t1 E + t2 E^2 where ``closed`` (no transverse term)."""
     e, lam2, Jb = m.e, m.lam2, m.Jb
     l4 = lam2 * lam2
     t0 = Jb * Jb * e["eJJ"] + l4 * e["ecc"] + 2.0 * Jb * lam2 * e["ecJ"]
@@ -353,7 +354,7 @@ def _growth(Kmag, d1, d2, params, kwargs, base):
 def growth_rate_wavevector(
     K1: ArrayLike, K2: ArrayLike, params: ParamsLike = None, *, base: str, **kwargs: Any
 ) -> NDArray:
-    r"""Growth rate :math:`s(K)` of the longitudinal branch at the reference wavevector ``(K1, K2)``.
+    r"""Growth rate :math:`s` of the longitudinal branch at the reference wavevector ``(K1, K2)``.
 
     See the module docstring; :math:`s(0) = 0` (the network's volume is conserved).
     """
@@ -399,7 +400,8 @@ def transverse_stiffness(
 
     :math:`H_{tt} = |K|^2\,[2(e_cE + e_yE^2) + A_{ww}(E)\,\tau^2]` with :math:`\tau^2` the squared
     component of :math:`\bar F\hat d` transverse to :math:`k` (0 along principal axes); for the
-    neo-Hookean law :math:`G E|K|^2`, for Gent :math:`G E|K|^2(1 + 2\delta'E) + 4G\delta''E^2|K|^2\tau^2`.
+    neo-Hookean law :math:`G E|K|^2`, for Gent
+    :math:`G E|K|^2(1 + 2\delta'E) + 4G\delta''E^2|K|^2\tau^2`.
     Positive for :math:`G > 0` (the transverse branch is slaved and stable), zero for
     :math:`G = 0`. Independent of :math:`\chi` (``chi`` is not needed).
     """
@@ -436,7 +438,7 @@ def stretch(
 
 @dataclass(frozen=True)
 class DispersionCoefficients2D:
-    r"""Coefficients of :math:`s = C u h(u)`, :math:`h = D_f - u - c_1E - c_2E^2`, along a direction.
+    r"""Coefficients of :math:`s = Cuh(u)`, :math:`h = D_f - u - c_1E - c_2E^2`, along a direction.
 
     ``u`` is the squared **lab** wavenumber, :math:`E = 1/(1 + a^2u)`. NaN where ``closed`` is
     False (the transverse coupling makes :math:`h` rational in :math:`E`: Gent, confined,
@@ -658,7 +660,7 @@ def instability_case(
     params: ParamsLike = None, *, base: str, direction: int | None = None,
     angle: ArrayLike | None = None, **kwargs: Any,
 ) -> NDArray:
-    """Instability case 1-4 along the direction (the cases of :func:`gelphase.stability.instability_case`)."""
+    """Instability case 1-4 along the direction (as :func:`gelphase.stability.instability_case`)."""
     shape, out = _run(params, kwargs, base, direction, angle)
     return _scalarise(out["case"].reshape(shape))
 
@@ -693,7 +695,7 @@ def unstable_band(
     params: ParamsLike = None, *, base: str, direction: int | None = None,
     angle: ArrayLike | None = None, frame: str = "reference", **kwargs: Any,
 ) -> tuple[NDArray, NDArray]:
-    """Band ``[K1, K2]`` of growing wavenumbers along the direction (NaN if stable; K1 = 0 in case 1)."""
+    """Band ``[K1, K2]`` of growing wavenumbers along the direction (NaN if stable)."""
     frame = _check_frame(frame)
     shape, out = _run(params, kwargs, base, direction, angle)
     factor = out["stretch"] if frame == "reference" else 1.0
@@ -705,7 +707,7 @@ def chi_spinodal_macroscopic(
     params: ParamsLike = None, *, base: str, direction: int | None = None,
     angle: ArrayLike | None = None, **kwargs: Any,
 ) -> NDArray:
-    r"""The :math:`\chi` where :math:`h(0) = 0` along the direction (long waves along :math:`\hat d`).
+    r"""The :math:`\chi` where :math:`h(0) = 0` along the direction (long waves along it).
 
     :math:`2\chi = 1/\bar\phi + 1/(1-\bar\phi) + T(0)/\bar\phi^2`. Unlike in 1D it depends on the
     direction in the confined state: the limit :math:`K \to 0` of the 2D stiffness depends on
@@ -719,7 +721,7 @@ def chi_spinodal_patterned(
     params: ParamsLike = None, *, base: str, direction: int | None = None,
     angle: ArrayLike | None = None, **kwargs: Any,
 ) -> NDArray:
-    r"""The :math:`\chi` where :math:`\max_K s = 0` along the direction (the instability boundary)."""
+    r"""The :math:`\chi` where :math:`\max_K s = 0` along the direction (instability boundary)."""
     shape, out = _run(params, kwargs, base, direction, angle, need_chi=False)
     return _scalarise(out["chi_patterned"].reshape(shape))
 
