@@ -24,7 +24,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
             "Linear stability of the uniformly swollen network: instability case (1-4), most "
             "unstable wavenumber k*, its growth rate s(k*), the unstable band [k1, k2] and the "
             "macroscopic and patterned spinodals (values of chi) at the given parameters. "
-            "The growth rate is that of the model as simulated (flux form A by default)."
+            "The growth rate is that of the model as simulated (flux form A by default). "
+            "With --dims 2 --base isotropic|confined [--direction 1|2]: the same for the "
+            "homogeneous states of the 2D model (docs/model2d.md), wavenumbers along the "
+            "reference axis in the reference frame (the text output adds the lab frame)."
         ),
     )
     add_parameter_arguments(p)
