@@ -131,12 +131,15 @@ _TINY = 1e-300
 
 
 # ----------------------------------------------------------------------------- parameters
-def _resolve(params: ParamsLike, overrides: Mapping[str, Any], required: tuple[str, ...]) -> dict:
-    """Merge, complete and validate parameters; return a dict of numpy arrays.
+def merge_parameters(params: ParamsLike, overrides: Mapping[str, Any], required: tuple[str, ...],
+                     defaults: Mapping[str, Any] | None = None) -> dict[str, NDArray]:
+    """Merge ``params`` and ``overrides`` and validate each value; a dict of numpy arrays.
 
     Names, defaults and ranges come from the parameter declarations
-    (:func:`gelphase.parameters.parameter_specs`); a law's own parameters are NaN where another
-    law is selected and must be given where theirs is.
+    (:func:`gelphase.parameters.parameter_specs`); ``defaults`` replace declared defaults (e.g.
+    the 2D model's variational stress). Values may be arrays (validated element-wise); a law's
+    own parameters are absent unless given. Shared by the 1D and 2D stability analyses, which
+    add their own checks of the homogeneous state.
     """
     values: dict[str, Any] = {}
     if params is None:
@@ -159,13 +162,25 @@ def _resolve(params: ParamsLike, overrides: Mapping[str, Any], required: tuple[s
     missing = [name for name in required if name not in values]
     if missing:
         raise ParameterError(f"missing required parameter(s): {', '.join(missing)}")
-
+    for name, value in (defaults or {}).items():
+        if values.get(name) is None:
+            values[name] = value
     out: dict[str, NDArray] = {}
     for name, spec in _SPECS.items():
         if name in values and values[name] is not None:
             out[name] = spec.check_array(values[name])
         elif not spec.required and spec.default is not None:
             out[name] = np.asarray(spec.default)
+    return out
+
+
+def _resolve(params: ParamsLike, overrides: Mapping[str, Any], required: tuple[str, ...]) -> dict:
+    """Merge, complete and validate parameters; return a dict of numpy arrays.
+
+    :func:`merge_parameters`, then the homogeneous state must be admissible for its law; a
+    law's own parameters are NaN where another law is selected and must be given where theirs is.
+    """
+    out = merge_parameters(params, overrides, required)
     rheology = out["rheology"]
     for law_name in np.unique(rheology):
         law = get_law(str(law_name))

@@ -30,7 +30,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..model.laws import get_law
-from ..parameters import ParameterError, Parameters, numeric_parameters, parameter_specs
+from ..parameters import ParameterError, Parameters, numeric_parameters
+from ..stability import merge_parameters
 
 __all__ = [
     "BASE_STATES", "DIRECTIONS", "check_base", "check_direction", "principal_stretches",
@@ -108,37 +109,7 @@ def resolve_parameters(
     value and the reason. A law's own parameters are NaN where another law is selected.
     """
     base = check_base(base)
-    values: dict[str, Any] = {}
-    if params is None:
-        pass
-    elif isinstance(params, Parameters):
-        values.update(params.to_dict())
-    elif isinstance(params, Mapping):
-        values.update(params)
-    else:
-        raise TypeError(
-            f"params must be a Parameters object, a mapping or None, not {type(params).__name__}"
-        )
-    values.update(overrides)
-    specs = parameter_specs()
-    unknown = sorted(set(values) - set(specs))
-    if unknown:
-        raise ParameterError(
-            f"unknown parameter(s) {', '.join(map(repr, unknown))}: valid names are "
-            f"{', '.join(specs)}"
-        )
-    missing = [name for name in required if name not in values]
-    if missing:
-        raise ParameterError(f"missing required parameter(s): {', '.join(missing)}")
-    if values.get("stress") is None:
-        values["stress"] = "variational"
-
-    out: dict[str, NDArray] = {}
-    for name, spec in specs.items():
-        if name in values and values[name] is not None:
-            out[name] = spec.check_array(values[name])
-        elif not spec.required and spec.default is not None:
-            out[name] = np.asarray(spec.default)
+    out = merge_parameters(params, overrides, required, defaults={"stress": "variational"})
 
     bad = out["flux"] != "A"
     if np.any(bad):

@@ -53,7 +53,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..specs import REQUIRED, NumberSpec, ParameterError
+from ..specs import NumberSpec, ParameterError
 from .base import NetworkLaw, _is_variational
 from .neo_hookean import NeoHookeanPaper, NeoHookeanVariational
 
