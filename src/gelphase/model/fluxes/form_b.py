@@ -2,24 +2,16 @@
 dispersion relation the paper prints (eq. Dispersion). Not a gradient flow of F.
 """
 
-from .base import FluxForm
+from .form_a import FluxA
 
 
-class FluxB(FluxForm):
-    """``M = (1 - phi) phi``, ``c = 1``: linearises to the paper's eq. Dispersion."""
+class FluxB(FluxA):
+    """``M = (1 - phi) phi`` (form A's mobility), ``c = 1``: linearises to eq. Dispersion."""
 
     name = "B"
     description = "as linearised in the paper (eq. Dispersion); not a gradient flow"
     gradient_flow = False
     pressure_form = False
-
-    @staticmethod
-    def mobility(phi):
-        return phi * (1.0 - phi)
-
-    @staticmethod
-    def mobility_dphi(phi):
-        return 1.0 - 2.0 * phi
 
     @staticmethod
     def mu_weight(phi):
