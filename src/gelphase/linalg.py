@@ -89,20 +89,25 @@ import math
 import numba
 import numpy as np
 import scipy.sparse as sp
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike, DTypeLike, NDArray
 
 __all__ = [
     "CyclicBlockBandedLU",
+    "FACTOR_DTYPES",
     "SingularMatrixError",
     "DEFAULT_PIVOT_TOL",
+    "DEFAULT_PIVOT_TOL_FLOAT32",
     "check_blocks",
     "factorize",
     "matvec",
+    "solve_kernel",
     "to_sparse",
 ]
 
 #: default relative pivot tolerance (see :class:`CyclicBlockBandedLU`)
 DEFAULT_PIVOT_TOL: float = 1e3 * float(np.finfo(np.float64).eps)
+#: default relative pivot tolerance of a float32 factorisation (1000 float32 epsilons)
+DEFAULT_PIVOT_TOL_FLOAT32: float = 1e3 * float(np.finfo(np.float32).eps)
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
 # The solves may reassociate the sums of the back substitution (every summation order is
@@ -111,8 +116,11 @@ _JIT_SOLVE = dict(_JIT, fastmath={"reassoc", "contract"})
 
 _U64 = numba.uint64  # unsigned indices: no negative-index wraparound code in hot loops
 _BIG = float(np.finfo(np.float64).max)
-#: entries of the row-equilibrated front below this modulus are flushed to zero
-_DROP = 2.0**-500
+#: entries of the row-equilibrated front below this modulus are flushed to zero, per storage
+#: precision of the factors: products of two kept entries (``>= drop**2``) stay normal numbers
+_DROP = {np.dtype(np.float64): 2.0**-500, np.dtype(np.float32): 2.0**-63}
+#: storage precisions of the factors
+FACTOR_DTYPES = (np.dtype(np.float64), np.dtype(np.float32))
 
 # status codes of the kernels
 _OK, _SINGULAR, _NONFINITE, _ZERO_ROW, _OVERFLOW = 0, 1, 2, 3, 4
@@ -333,9 +341,14 @@ def _argmax_abs(fr, pos, Fp):
 
 
 @numba.njit(**_JIT)
-def _factor_kernel(blocks, tol, dense, J0, kl, kr, kc, W, F, rs, fr, Lv, Ls, lcnt, Uf, ulen,
-                   ipiv, T, tpiv):
+def _factor_kernel(blocks, tol, drop, dense, J0, kl, kr, kc, W, F, rs, fr, Lv, Ls, lcnt, Uf,
+                   ulen, ipiv, T, tpiv):
     """Factorise after :func:`_row_scales`; see the module docstring.
+
+    One kernel for both storage precisions: the front ``fr``, the factors ``Lv``, ``Uf`` and
+    the dense tail ``T`` are float64 or float32 arrays (numba compiles one specialisation per
+    dtype), and so is the elimination arithmetic; ``drop`` is the flush threshold of that
+    precision.
 
     Returns ``(status, index, ratio, min_pivot, spare, nL, nU)``; ``spare`` is the empty
     front slot at the end of the frontal phase, ``nL`` and ``nU`` the used lengths of the
@@ -392,7 +405,7 @@ def _factor_kernel(blocks, tol, dense, J0, kl, kr, kc, W, F, rs, fr, Lv, Ls, lcn
 
     # ---------------------------------------------------------------- frontal phase
     minpiv = np.inf
-    lrow = np.zeros(Fp)
+    lrow = np.zeros(Fp, dtype=fr.dtype)  # multipliers, in the precision of the front
     Fu = _U64(Fp)
     Wu = _U64(W)
     Wku = _U64(W + kc)
@@ -416,7 +429,7 @@ def _factor_kernel(blocks, tol, dense, J0, kl, kr, kc, W, F, rs, fr, Lv, Ls, lcn
         for s in range(Fu):
             lv = fr[jpos, s] * inv
             nan |= lv != lv
-            lrow[s] = lv if abs(lv) >= _DROP else 0.0
+            lrow[s] = lv if abs(lv) >= drop else 0.0
         lrow[piv] = 0.0
         l0 = lo
         for s in range(Fu):
@@ -451,7 +464,7 @@ def _factor_kernel(blocks, tol, dense, J0, kl, kr, kc, W, F, rs, fr, Lv, Ls, lcn
             npos = _U64(0)
         kmax = _U64(0)
         u = fr[npos, piv]
-        if abs(u) >= _DROP:
+        if abs(u) >= drop:
             Uf[uo + _U64(1)] = u
             kmax = _U64(1)
             for s in range(Fu):
@@ -471,7 +484,7 @@ def _factor_kernel(blocks, tol, dense, J0, kl, kr, kc, W, F, rs, fr, Lv, Ls, lcn
             if pos == Wu:
                 pos = _U64(0)
             u = fr[pos, piv]
-            if abs(u) >= _DROP:
+            if abs(u) >= drop:
                 Uf[uo + k] = u
                 kmax = k
                 for s in range(Fu):
@@ -484,7 +497,7 @@ def _factor_kernel(blocks, tol, dense, J0, kl, kr, kc, W, F, rs, fr, Lv, Ls, lcn
         tnz = False
         for t in range(Wu, Wku):
             u = fr[t, piv]
-            if abs(u) >= _DROP:
+            if abs(u) >= drop:
                 Uf[tb + t] = u
                 tnz = True
                 for s in range(Fu):
@@ -559,7 +572,11 @@ def _dense_solve1(T, m, tpiv, z):
 @numba.njit(**_JIT_SOLVE)
 def _solve1_kernel(dense, J0, kl, kr, kc, W, F, spare_end, nU, rs, Lv, Ls, lcnt, Uf, ulen,
                    ipiv, T, tpiv, rhs, x):
-    """Solve for one right-hand side: x = A^{-1} rhs (rhs and x may be the same array)."""
+    """Solve for one right-hand side: x = A^{-1} rhs (rhs and x may be the same array).
+
+    ``rhs`` and ``x`` are float64 and so is all arithmetic; the factors ``Lv``, ``Uf``, ``T``
+    are read in their storage precision (float64 or float32: one specialisation each).
+    """
     N = rs.shape[0]
     if dense:
         z = np.empty(N)
@@ -625,6 +642,10 @@ def _solve1_kernel(dense, J0, kl, kr, kc, W, F, spare_end, nU, rs, Lv, Ls, lcnt,
             acc += Uf[uo + k] * x[j + k]
         u1 = Uf[uo + _U64(1)] if kmax > _U64(0) else 0.0
         x[j] = (x[j] - acc - u1 * x[j + _U64(1)]) * Uf[uo]
+
+
+#: the compiled one-vector solve, ``solve_kernel(*lu.kernel_args(), rhs, x)`` (numba callers)
+solve_kernel = _solve1_kernel
 
 
 @numba.njit(**_JIT_SOLVE)
@@ -862,12 +883,22 @@ class CyclicBlockBandedLU:
         Relative pivot tolerance, ``0 <= pivot_tol < 1``: a pivot with ``|u_jj| <=
         pivot_tol * max_i |a_ij|`` (largest modulus in column ``j`` of the row-equilibrated
         matrix) counts as zero and :class:`SingularMatrixError` is raised. ``0`` rejects
-        exact zeros only. Default :data:`DEFAULT_PIVOT_TOL`, 1000 machine epsilons.
+        exact zeros only. Default: 1000 machine epsilons of ``dtype``,
+        :data:`DEFAULT_PIVOT_TOL` (2.2e-13) for float64, :data:`DEFAULT_PIVOT_TOL_FLOAT32`
+        (1.2e-4) for float32.
+    dtype : {float64, float32}, optional
+        Precision in which the elimination runs and the factors are stored. With float32
+        the factors take half the memory and half the memory traffic of a solve; the solves
+        still take and return float64 vectors and accumulate in float64, so the result is
+        the exact solution of a matrix within float32 rounding (times the growth of the
+        elimination) of ``A`` - what a Newton iteration with the residual in float64 needs
+        (see :mod:`gelphase.integrators.bdf`). Default float64.
 
     Raises
     ------
     ValueError
-        Bad shape, ``n < 2p + 1``, non-finite entries, or ``pivot_tol`` out of range.
+        Bad shape, ``n < 2p + 1``, non-finite entries, ``pivot_tol`` out of range or a
+        ``dtype`` other than float64 and float32.
     SingularMatrixError
         The matrix is singular to working precision (a :class:`numpy.linalg.LinAlgError`);
         the message names the pivot (or the zero row).
@@ -878,6 +909,8 @@ class CyclicBlockBandedLU:
         Block rows, block half-bandwidth, block size.
     pivot_tol : float
         The pivot tolerance in use.
+    dtype : numpy.dtype
+        The precision of the factors.
     min_pivot : float
         Smallest pivot modulus in the elimination of the row-equilibrated matrix (rows
         scaled to largest modulus in [0.5, 1)): a cheap indicator of near-singularity,
@@ -900,11 +933,22 @@ class CyclicBlockBandedLU:
     True
     """
 
-    def __init__(self, blocks: ArrayLike, *, pivot_tol: float = DEFAULT_PIVOT_TOL) -> None:
+    def __init__(self, blocks: ArrayLike, *, pivot_tol: float | None = None,
+                 dtype: DTypeLike = np.float64) -> None:
+        try:
+            dt = np.dtype(dtype)
+        except TypeError:
+            dt = None
+        if dt not in FACTOR_DTYPES:
+            raise ValueError(f"dtype = {dtype!r} is not supported: choose float64 or float32")
+        if pivot_tol is None:
+            pivot_tol = DEFAULT_PIVOT_TOL if dt == np.float64 else DEFAULT_PIVOT_TOL_FLOAT32
         pivot_tol = float(pivot_tol)
         if not (math.isfinite(pivot_tol) and 0.0 <= pivot_tol < 1.0):
             raise ValueError(f"pivot_tol = {pivot_tol} is out of range: 0 <= pivot_tol < 1")
         self.pivot_tol = pivot_tol
+        self.dtype = dt
+        self._drop = _DROP[dt]
         self._layout: tuple[int, int, int] | None = None
         self._valid = False
         self.min_pivot = math.nan
@@ -925,17 +969,18 @@ class CyclicBlockBandedLU:
         self.n, self.p, self.b = n, p, b
         self._kl, self._W, self._kr, self._kc, self._F = kl, W, kr, kc, F
         self._dense, self._J0 = dense, J0
-        self._rs = np.empty(N)
-        self._fr = np.empty((W + kc, Fp))
+        dt = self.dtype  # precision of the front, the factors and the dense tail
+        self._rs = np.empty(N)  # row scales stay float64 (powers of two up to 2**1022)
+        self._fr = np.empty((W + kc, Fp), dtype=dt)
         small = np.uint8 if Fp <= 255 else np.uint16  # front slot numbers and counts
-        self._Lv = np.empty(J0 * Fp + Fp)  # packed multipliers ...
+        self._Lv = np.empty(J0 * Fp + Fp, dtype=dt)  # packed multipliers ...
         self._Ls = np.empty(J0 * Fp + Fp, dtype=small)  # ... and their slots
         self._lcnt = np.empty(J0, dtype=small)  # multipliers per column
-        self._Uf = np.empty(J0 * (W + kc) + 1)  # packed rows of U
+        self._Uf = np.empty(J0 * (W + kc) + 1, dtype=dt)  # packed rows of U
         self._ulen = np.empty(J0, dtype=np.uint32)  # last window entry + W if tail stored
         self._nU = 0
         self._ipiv = np.empty(J0, dtype=small)  # pivot slot per column
-        self._T = np.empty((m, m))
+        self._T = np.empty((m, m), dtype=dt)
         self._tpiv = np.empty(m, dtype=np.int64)
         self._spare = F
         self._layout = (n, p, b)
@@ -962,7 +1007,7 @@ class CyclicBlockBandedLU:
         ratio = 0.0
         if st == _OK:
             st, idx, ratio, minpiv, spare, nL, nU = _factor_kernel(
-                blocks, self.pivot_tol, self._dense, self._J0, self._kl, self._kr,
+                blocks, self.pivot_tol, self._drop, self._dense, self._J0, self._kl, self._kr,
                 self._kc, self._W, self._F, self._rs, self._fr, self._Lv, self._Ls,
                 self._lcnt, self._Uf, self._ulen, self._ipiv, self._T, self._tpiv,
             )
@@ -1043,9 +1088,7 @@ class CyclicBlockBandedLU:
             raise ValueError(f"out must be a C-contiguous float64 array of shape {rhs.shape}")
         elif out is not rhs and np.shares_memory(out, rhs):
             rhs = rhs.copy()
-        args = (self._dense, self._J0, self._kl, self._kr, self._kc, self._W, self._F,
-                self._spare, self._nU, self._rs, self._Lv, self._Ls, self._lcnt, self._Uf,
-                self._ulen, self._ipiv, self._T, self._tpiv)
+        args = self.kernel_args()
         if rhs.ndim == 1:
             _solve1_kernel(*args, rhs, out)
             return out
@@ -1059,13 +1102,33 @@ class CyclicBlockBandedLU:
             out[:, c0:c1] = buf[:, : c1 - c0]
         return out
 
+    def kernel_args(self) -> tuple:
+        """The factorisation as the leading arguments of :func:`solve_kernel`.
+
+        For compiled callers (numba): ``solve_kernel(*lu.kernel_args(), rhs, x)`` solves
+        ``A x = rhs`` for float64 vectors ``rhs`` and ``x`` (which may be the same array),
+        with no checks and no allocation beyond the kernel's small work vectors. The tuple
+        refers to the storage of this object: it is valid until the next :meth:`refactor`.
+
+        Raises
+        ------
+        RuntimeError
+            The last :meth:`refactor` failed.
+        """
+        if not self._valid:
+            raise RuntimeError("no valid factorisation: the last refactor() failed")
+        return (self._dense, self._J0, self._kl, self._kr, self._kc, self._W, self._F,
+                self._spare, self._nU, self._rs, self._Lv, self._Ls, self._lcnt, self._Uf,
+                self._ulen, self._ipiv, self._T, self._tpiv)
+
     def __repr__(self) -> str:
         kind = "dense" if self._dense else "frontal"
         return (f"CyclicBlockBandedLU(n={self.n}, p={self.p}, b={self.b}, {kind}, "
-                f"{self.nbytes / 1e6:.1f} MB)")
+                f"{self.dtype.name}, {self.nbytes / 1e6:.1f} MB)")
 
 
-def factorize(blocks: ArrayLike, *, pivot_tol: float = DEFAULT_PIVOT_TOL) -> CyclicBlockBandedLU:
+def factorize(blocks: ArrayLike, *, pivot_tol: float | None = None,
+              dtype: DTypeLike = np.float64) -> CyclicBlockBandedLU:
     """Factorise a cyclic block-banded matrix (shorthand for :class:`CyclicBlockBandedLU`).
 
     Parameters
@@ -1073,11 +1136,13 @@ def factorize(blocks: ArrayLike, *, pivot_tol: float = DEFAULT_PIVOT_TOL) -> Cyc
     blocks : array_like, shape (n, 2p+1, b, b)
         The matrix in block storage.
     pivot_tol : float, optional
-        See :class:`CyclicBlockBandedLU`.
+        See :class:`CyclicBlockBandedLU` (default: 1000 epsilons of ``dtype``).
+    dtype : {float64, float32}, optional
+        Precision of the factors, see :class:`CyclicBlockBandedLU`.
 
     Returns
     -------
     CyclicBlockBandedLU
         The factorisation.
     """
-    return CyclicBlockBandedLU(blocks, pivot_tol=pivot_tol)
+    return CyclicBlockBandedLU(blocks, pivot_tol=pivot_tol, dtype=dtype)

@@ -10,11 +10,25 @@ What makes it fast on the gel problem:
 
 * the Newton matrix ``M - c J`` is cyclic block-banded and factorised by the compiled
   solver of :mod:`gelphase.linalg` (block half-bandwidth 2, one block per grid point);
-* the Jacobian ``J`` is reused across steps until Newton fails to converge with it or it
-  is older than ``jacobian_max_age`` steps, and the factorisation is reused while the
-  coefficient ``c = h / alpha_k`` stays within ``refactor_threshold`` of the value it was
-  factorised with (the strategy of CVODE/IDA); algebraic rows are scaled with the
-  factorised coefficient so that their Newton step is exact;
+* the factorisation is reused while the coefficient ``c = h / alpha_k`` stays within
+  ``refactor_threshold`` of the value it was factorised with (the strategy of CVODE/IDA);
+  every factorisation starts from a Jacobian evaluated at the step's predictor (as IDA
+  does: the Jacobian costs a fraction of the factorisation), and between factorisations
+  the Jacobian is re-evaluated when Newton fails to converge with it or after
+  ``jacobian_max_age`` steps; algebraic rows are scaled with the factorised coefficient so
+  that their Newton step is exact;
+* mixed precision (``mixed_precision=True``): the factors are computed and stored in
+  float32, the residual and the Newton corrections stay float64, so the iteration converges
+  to the float64 solution of the step; only the iteration matrix is perturbed, at the
+  level of the approximations it makes anyway (stale Jacobian, stale ``c``). When Newton
+  fails to converge with a fresh Jacobian and float32 factors (or the float32 elimination
+  meets a pivot it cannot resolve) the same matrix is refactorised in float64 and the
+  attempt repeated; the next ``FLOAT64_HOLD`` factorisations stay in float64
+  (:attr:`BDFStats.float64_fallbacks` counts these events);
+* the predictor, the Newton iteration (with the compiled residual of the discretisation
+  called through a function pointer) and the error estimate of a step attempt run in one
+  compiled kernel, the bookkeeping of an accepted step (differences, order and step-size
+  choice, rescaling) in another: two or three compiled calls per step;
 * the local error test and the step-size control use the differential unknowns (phi)
   only; the algebraic fields follow from phi exactly.
 
@@ -26,30 +40,56 @@ bit-identically.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import numba
 import numpy as np
+from numba import types as nbtypes
 from numpy.typing import NDArray
 
 from ..discretisation import Discretisation
-from ..linalg import to_sparse
-from .base import IntegrationError, Integrator, StateCheck
+from ..linalg import CyclicBlockBandedLU, solve_kernel, to_sparse
+from .base import IntegrationError, Integrator, IntegratorStats, StateCheck
 
-__all__ = ["BDFIntegrator"]
+__all__ = ["BDFIntegrator", "BDFStats"]
 
 MAX_ORDER = 5
 NEWTON_MAXITER = 4
 MIN_FACTOR = 0.2
 MAX_FACTOR = 10.0
 SAFETY = 0.9
-_PREDICTOR_OUT_OF_RANGE = "the predicted phi left (0, 1)"
+#: factorisations kept in float64 after a fallback from float32 factors
+FLOAT64_HOLD = 20
+#: pivot tolerance of the float32 factorisations (relative to the row-equilibrated column):
+#: pivots this small leave float32 factors unable to resolve the matrix (fallback to float64)
+FLOAT32_PIVOT_TOL = 1e-6
+
+# outcomes of a Newton iteration (compiled kernel and Python loop)
+_CONVERGED, _PREDICTOR_OUT, _ITERATE_OUT, _NOT_CONVERGED, _SINGULAR = 0, 1, 2, 3, 4
+_FAILURES = {
+    _PREDICTOR_OUT: "the predicted phi left (0, 1)",
+    _ITERATE_OUT: "a Newton iterate left 0 < phi < 1 or was not finite",
+    _NOT_CONVERGED: "Newton iterations did not converge",
+    _SINGULAR: "the Newton matrix was singular or not finite",
+}
+
+_JIT = dict(cache=True, error_model="numpy")
 
 # NDF coefficients (Shampine & Reichelt 1997, table 1); kappa = 0 gives the classical BDF
 _KAPPA_NDF = np.array([0.0, -0.1850, -1.0 / 9.0, -0.0823, -0.0415, 0.0])
 _GAMMA = np.hstack((0.0, np.cumsum(1.0 / np.arange(1, MAX_ORDER + 1))))
+
+
+@dataclasses.dataclass
+class BDFStats(IntegratorStats):
+    """The common counters plus ``float64_fallbacks``: Newton attempts with float32 factors
+    that failed (or float32 factorisations that met an unresolvable pivot) and were repeated
+    with float64 factors of the same matrix."""
+
+    float64_fallbacks: int = 0
 
 
 def _coefficients(kappa: NDArray) -> tuple[NDArray, NDArray]:
@@ -58,36 +98,43 @@ def _coefficients(kappa: NDArray) -> tuple[NDArray, NDArray]:
     return alpha, error_const
 
 
-def _rescale_matrix(order: int, factor: float) -> NDArray:
+# --------------------------------------------------------------------------- compiled pieces
+@numba.njit(**_JIT)
+def _rescale_matrix(order, factor):
     """Matrix R with ``D_new = (R U)^T D`` for a step-size change by ``factor`` (S&R eq. 2.8)."""
-    i = np.arange(1, order + 1)[:, None]
-    j = np.arange(1, order + 1)
     m = np.zeros((order + 1, order + 1))
-    m[1:, 1:] = (i - 1 - factor * j) / i
-    m[0] = 1.0
-    return np.cumprod(m, axis=0)
+    for j in range(order + 1):
+        m[0, j] = 1.0
+    for i in range(1, order + 1):
+        for j in range(1, order + 1):
+            m[i, j] = m[i - 1, j] * ((i - 1 - factor * j) / i)
+    return m
 
 
-def _change_step(D: NDArray, order: int, factor: float) -> None:
+@numba.njit(**_JIT)
+def _change_step(D, order, factor):
+    """Rescale the differences ``D[:order+1]`` for a step size multiplied by ``factor``."""
     r = _rescale_matrix(order, factor)
     u = _rescale_matrix(order, 1.0)
-    _apply_rescaling(D, order, np.ascontiguousarray((r @ u).T))
-
-
-@numba.njit(cache=True)
-def _apply_rescaling(D, order, m):
-    """``D[:order+1] = m @ D[:order+1]`` (row by row, contiguous)."""
+    k = order + 1
+    m = np.zeros((k, k))  # m = (r @ u).T
+    for i in range(k):
+        for j in range(k):
+            acc = 0.0
+            for q in range(k):
+                acc += r[j, q] * u[q, i]
+            m[i, j] = acc
     n = D.shape[1]
-    new = np.zeros((order + 1, n))
-    for i in range(order + 1):
-        for k in range(order + 1):
-            w = m[i, k]
+    new = np.zeros((k, n))
+    for i in range(k):
+        for q in range(k):
+            w = m[i, q]
             for j in range(n):
-                new[i, j] += w * D[k, j]
-    D[: order + 1] = new
+                new[i, j] += w * D[q, j]
+    D[:k] = new
 
 
-@numba.njit(cache=True)
+@numba.njit(**_JIT)
 def _predict(D, order, weights, atol, rtol, y_pred, psi, scale):
     """Predictor ``y_pred = sum D[:order+1]``, ``psi = sum_i weights[i] D[i]``, error weights."""
     n = D.shape[1]
@@ -103,7 +150,7 @@ def _predict(D, order, weights, atol, rtol, y_pred, psi, scale):
         scale[j] = atol + rtol * abs(y_pred[j])
 
 
-@numba.njit(cache=True)
+@numba.njit(**_JIT)
 def _scaled_norm(v, y, atol, rtol, const, b):
     """RMS over the phi rows of ``const v / (atol + rtol |y|)``."""
     acc = 0.0
@@ -115,7 +162,7 @@ def _scaled_norm(v, y, atol, rtol, const, b):
     return np.sqrt(acc / count)
 
 
-@numba.njit(cache=True)
+@numba.njit(**_JIT)
 def _update_differences(D, order, d):
     """Backward differences after an accepted step with correction ``d``."""
     n = D.shape[1]
@@ -127,19 +174,7 @@ def _update_differences(D, order, d):
             D[i, j] += D[i + 1, j]
 
 
-class _SparseLU:
-    """Fallback factorisation with SuperLU on the cyclic matrix (reference / comparison)."""
-
-    def __init__(self, blocks: NDArray):
-        import scipy.sparse.linalg as spla
-
-        self._lu = spla.splu(to_sparse(blocks).tocsc())
-
-    def solve(self, rhs: NDArray) -> NDArray:
-        return self._lu.solve(rhs)
-
-
-@numba.njit(cache=True)
+@numba.njit(**_JIT)
 def _newton_residual(f, psi, d, b, c, c_lu, out):
     """Newton right-hand side: ``c f - psi - d`` on phi rows, ``c_lu f`` on algebraic rows."""
     for j0 in range(0, f.size, b):
@@ -148,7 +183,7 @@ def _newton_residual(f, psi, d, b, c, c_lu, out):
             out[j] = c_lu * f[j]
 
 
-@numba.njit(cache=True)
+@numba.njit(**_JIT)
 def _apply_correction(y, d, dy, scale, b, factor):
     """y += dy, d += dy (phi rows damped by ``factor``); returns (norm of dy, phi admissible)."""
     acc = 0.0
@@ -171,15 +206,113 @@ def _apply_correction(y, d, dy, scale, b, factor):
     return norm, ok
 
 
-@numba.njit(cache=True)
-def _phi_in_range(y, b):
+@numba.njit(**_JIT)
+def _start_newton(y_pred, y, d, b):
+    """y = y_pred, d = 0; True when the predicted phi lies in (0, 1)."""
+    ok = True
+    for j in range(y.size):
+        y[j] = y_pred[j]
+        d[j] = 0.0
     for j in range(0, y.size, b):
         if not (0.0 < y[j] < 1.0):
-            return False
-    return True
+            ok = False
+    return ok
 
 
-@numba.njit(cache=True)
+@numba.njit(**_JIT)
+def _rate_update(k, rate, dy_norm, dy_norm_old, newton_tol, maxiter):
+    """Convergence test after iteration ``k`` (CVODE's rate estimate, ode15s's divergence test).
+
+    Returns ``(outcome, rate)`` with outcome 0 (converged), 1 (continue) or 2 (give up).
+    The rate carried in from earlier iterations and steps is kept at least at 0.3 times its
+    value, so that one lucky contraction does not end the iteration too early; with a rate
+    below 1 a small first correction converges in one iteration.
+    """
+    if k > 0:
+        rate = max(0.3 * rate, dy_norm / dy_norm_old)
+    if dy_norm * min(1.0, rate) <= newton_tol:
+        return 0, rate
+    if k > 0:
+        observed = dy_norm / dy_norm_old
+        if observed >= 1.0:
+            return 2, rate  # diverging
+        # predicted not to converge in the iterations left
+        left = 1.0
+        for _ in range(maxiter - 1 - k):
+            left *= observed
+        if dy_norm * left / (1.0 - observed) > newton_tol * 10.0:
+            return 2, rate
+    return 1, rate
+
+
+@numba.njit(**_JIT)
+def _newton_kernel(rhs, rhs_args, lu, y_pred, psi, scale, c, c_lu, rate, newton_tol, maxiter,
+                   y, d, f, r, dy):
+    """Modified Newton for ``M (psi + d) = c f(y_pred + d)``, everything compiled.
+
+    ``rhs`` is the discretisation's compiled residual (a first-class function, called as
+    ``rhs(y, out, *rhs_args)``), ``lu`` the arguments of :func:`gelphase.linalg.solve_kernel`
+    for the current factorisation. Returns ``(outcome, rate, iterations)``; the iterate is
+    left in ``y``, its correction from the predictor in ``d``.
+    """
+    b = rhs_args[0]
+    if not _start_newton(y_pred, y, d, b):
+        return _PREDICTOR_OUT, rate, 0
+    factor = 2.0 / (1.0 + c / c_lu)  # the differential correction of a stale c is damped
+    dy_norm_old = 0.0
+    for k in range(maxiter):
+        rhs(y, f, rhs_args[0], rhs_args[1], rhs_args[2], rhs_args[3], rhs_args[4],
+            rhs_args[5], rhs_args[6])
+        _newton_residual(f, psi, d, b, c, c_lu, r)
+        solve_kernel(*lu, r, dy)
+        dy_norm, ok = _apply_correction(y, d, dy, scale, b, factor)
+        if not ok:
+            return _ITERATE_OUT, rate, k + 1
+        outcome, rate = _rate_update(k, rate, dy_norm, dy_norm_old, newton_tol, maxiter)
+        if outcome == 0:
+            return _CONVERGED, rate, k + 1
+        if outcome == 2:
+            return _NOT_CONVERGED, rate, k + 1
+        dy_norm_old = dy_norm
+    return _NOT_CONVERGED, rate, maxiter
+
+
+@numba.njit(**_JIT)
+def _accept(D, order, d, y, n_equal_steps, error_norm, error_const, max_order, atol, rtol, b,
+            factor_limit):
+    """Bookkeeping of an accepted step: differences, then order and step size (ode15s).
+
+    Returns ``(order, factor, n_equal_steps)``; when the step size changes (every ``order +
+    1`` equal steps) ``D`` is rescaled here, and ``factor`` (at most ``factor_limit``, the
+    ratio of the largest step to the current one) multiplies the step size.
+    """
+    _update_differences(D, order, d)
+    n_equal_steps += 1
+    if n_equal_steps < order + 1:
+        return order, 1.0, n_equal_steps
+    err_m = _scaled_norm(D[order], y, atol, rtol, error_const[order - 1], b) if order > 1 else np.inf
+    err_p = (_scaled_norm(D[order + 2], y, atol, rtol, error_const[order + 1], b)
+             if order < max_order else np.inf)
+    # the largest of the factors err ** (-1 / (q + 1)) for q = order - 1, order, order + 1
+    # (first one on ties; 0 ** -x = inf)
+    best = err_m ** (-1.0 / order)
+    delta = -1
+    fac = error_norm ** (-1.0 / (order + 1))
+    if fac > best:
+        best = fac
+        delta = 0
+    fac = err_p ** (-1.0 / (order + 2))
+    if fac > best:
+        best = fac
+        delta = 1
+    factor = min(MAX_FACTOR, SAFETY * best)
+    factor = min(factor, factor_limit)
+    order += delta
+    _change_step(D, order, factor)
+    return order, factor, 0
+
+
+@numba.njit(**_JIT)
 def _newton_matrix(jac, c, mass, out):
     """``out = M - c J`` in block storage (M diagonal, one value per field)."""
     n, w, b, _ = jac.shape
@@ -191,6 +324,51 @@ def _newton_matrix(jac, c, mass, out):
                     out[i, d, r, q] = -c * jac[i, d, r, q]
         for r in range(b):
             out[i, p, r, r] += mass[r]
+
+
+# --------------------------------------------------------------------------- plumbing
+class _CompiledResidual(nbtypes.WrapperAddressProtocol):
+    """The discretisation's compiled residual as a first-class function for compiled callers.
+
+    ``disc.kernels.rhs`` is a numba dispatcher; its compiled version for the types of
+    ``(y, out, *disc._args())`` is called through the address of its C wrapper (numba's
+    wrapper address protocol), so that :func:`_newton_kernel` is compiled (and cached on
+    disk) once for every law, treatment and flux form instead of once per kernel.
+    """
+
+    def __init__(self, disc: Discretisation) -> None:
+        from numba.experimental.function_type import _get_wrapper_address
+
+        self.args = tuple(disc._args())
+        vec = nbtypes.Array(nbtypes.float64, 1, "C")
+        sig = nbtypes.none(vec, vec, *(numba.typeof(a) for a in self.args))
+        self._sig = sig
+        self._numba_type_ = nbtypes.FunctionType(sig)
+        self._address = _get_wrapper_address(disc.kernels.rhs, sig)
+
+    def __wrapper_address__(self) -> int:
+        return self._address
+
+    def signature(self):
+        return self._sig
+
+
+class _SparseLU:
+    """Fallback factorisation with SuperLU on the cyclic matrix (reference / comparison)."""
+
+    dtype = np.dtype(np.float64)
+
+    def __init__(self, blocks: NDArray):
+        import scipy.sparse.linalg as spla
+
+        self._lu = spla.splu(to_sparse(blocks).tocsc())
+
+    def solve(self, rhs: NDArray, out: NDArray | None = None) -> NDArray:
+        x = self._lu.solve(rhs)
+        if out is None:
+            return x
+        out[:] = x
+        return out
 
 
 class BDFIntegrator(Integrator):
@@ -215,6 +393,14 @@ class BDFIntegrator(Integrator):
     newton_tol : float
         Newton iterations stop when the estimated remaining error, in the norm of the local
         error test (weights ``atol + rtol |y|``), is below this (0.1, as CVODE).
+    mixed_precision : bool
+        Factorise the Newton matrix in float32 (the residual and the corrections stay float64),
+        falling back to float64 factors where Newton does not converge with them. Only with
+        the block LU.
+    compiled : bool
+        Run the Newton iteration in one compiled kernel (default). False runs the same
+        algorithm from Python, one compiled piece at a time (always the case with
+        ``linear_solver="splu"``); the results are identical.
     """
 
     name: ClassVar[str] = "bdf"
@@ -237,6 +423,8 @@ class BDFIntegrator(Integrator):
         linear_solver: str = "block",
         min_step: float = 1e-14,
         newton_tol: float = 0.1,
+        mixed_precision: bool = False,
+        compiled: bool = True,
     ) -> None:
         super().__init__(
             disc, t0, y0, rtol=rtol, atol=atol, max_step=max_step, first_step=first_step, check=check
@@ -245,17 +433,25 @@ class BDFIntegrator(Integrator):
             raise ValueError(f"max_order = {max_order} is out of range: 1 <= max_order <= {MAX_ORDER}")
         if linear_solver not in ("block", "splu"):
             raise ValueError(f"linear_solver = {linear_solver!r}: choose 'block' or 'splu'")
+        if mixed_precision and linear_solver != "block":
+            raise ValueError("mixed_precision = True needs linear_solver = 'block'")
+        self.stats = BDFStats()
         self.max_order = int(max_order)
         self.alpha, self.error_const = _coefficients(_KAPPA_NDF if ndf else np.zeros(MAX_ORDER + 1))
+        self._weights = [_GAMMA / a if a > 0 else _GAMMA * 0.0 for a in self.alpha]
         self.jacobian_max_age = int(jacobian_max_age)
         self.refactor_threshold = float(refactor_threshold)
         self.linear_solver = linear_solver
         self.min_step = float(min_step)
         self.newton_tol = float(newton_tol)
+        self.mixed_precision = bool(mixed_precision)
+        self.compiled = bool(compiled) and linear_solver == "block"
 
         self._mass = disc.mass_diagonal
         self._diff = disc.differential
         self._b = disc.n_fields
+        self._residual = _CompiledResidual(disc) if self.compiled else None
+        self._rhs_args = tuple(disc._args())
 
         f0 = self._rhs(self.y)
         ydot0 = np.where(self._diff, f0, 0.0)
@@ -266,18 +462,20 @@ class BDFIntegrator(Integrator):
         self.D[0] = self.y
         self.D[1] = ydot0 * self.h
         self.n_equal_steps = 0
-        self._y_pred = np.empty_like(self.y)
-        self._psi = np.empty_like(self.y)
-        self._scale = np.empty_like(self.y)
+        size = self.y.size
+        self._y_pred, self._psi, self._scale = (np.empty(size) for _ in range(3))
+        self._y_new, self._d, self._f, self._r, self._dy = (np.empty(size) for _ in range(5))
         self.jac = self._jacobian(self.y)
         self.jac_current = True
         self.jac_age = 0
         self.lu = None
-        self._lu_store = None
+        self._lu_kernel_args: tuple | None = None
+        self._lu_stores: dict[str, Any] = {}
         self._matrix = None
         self._failure = "none"
         self.c_lu = np.nan
         self._rate = 1.0
+        self._hold64 = 0  # factorisations left in float64 after a fallback
 
     # ------------------------------------------------------------------ plumbing
     def _rhs(self, y: NDArray) -> NDArray:
@@ -288,30 +486,60 @@ class BDFIntegrator(Integrator):
         self.stats.jacobians += 1
         return self.disc.jacobian(y)
 
-    def _factor(self, c: float) -> bool:
-        """Factorise ``M - c J``; False when the matrix is singular to working precision."""
+    def _refresh_jacobian(self, y: NDArray) -> None:
+        self.jac = self.disc.jacobian(y, out=self.jac)
+        self.stats.jacobians += 1
+        self.jac_current = True
+        self.jac_age = 0
+        self.lu = None
+
+    def _factor(self, c: float, float32: bool | None = None) -> bool:
+        """Factorise ``M - c J``; False when the matrix is singular to working precision.
+
+        ``float32``: the precision of the factors (default: float32 with ``mixed_precision``
+        unless a recent fallback holds float64). A float32 factorisation that meets an
+        unresolvable pivot is repeated in float64 (a fallback).
+        """
+        if float32 is None:
+            float32 = self.mixed_precision and self._hold64 == 0
+            if self._hold64 > 0:
+                self._hold64 -= 1
         if self._matrix is None:
             self._matrix = np.empty_like(self.jac)
         _newton_matrix(self.jac, c, self._mass[: self._b], self._matrix)
-        self.stats.factorizations += 1
         self.lu = None
+        self._lu_kernel_args = None
+        self.stats.factorizations += 1
         try:
             if self.linear_solver == "splu":
-                self._lu_store = _SparseLU(self._matrix)
-            elif self._lu_store is None:
-                from ..linalg import CyclicBlockBandedLU
-
-                self._lu_store = CyclicBlockBandedLU(self._matrix)
+                lu = _SparseLU(self._matrix)
             else:
-                self._lu_store.refactor(self._matrix)
-        except (np.linalg.LinAlgError, RuntimeError, ValueError):
+                key = "float32" if float32 else "float64"
+                lu = self._lu_stores.get(key)
+                if lu is None:
+                    pivot_tol = FLOAT32_PIVOT_TOL if float32 else None
+                    lu = CyclicBlockBandedLU(self._matrix, dtype=key, pivot_tol=pivot_tol)
+                    self._lu_stores[key] = lu
+                else:
+                    lu.refactor(self._matrix)
+        except (np.linalg.LinAlgError, RuntimeError, ValueError) as exc:
             # singular, or non-finite entries (a state the step has driven out of range)
-            self._lu_store = None
+            if float32 and not isinstance(exc, ValueError):
+                self.stats.float64_fallbacks += 1
+                self._hold64 = FLOAT64_HOLD
+                return self._factor(c, float32=False)
             return False
-        self.lu = self._lu_store
+        self.lu = lu
+        if self.compiled:
+            self._lu_kernel_args = lu.kernel_args()
         self.c_lu = c
         self._rate = 1.0
         return True
+
+    @property
+    def lu_dtype(self) -> np.dtype | None:
+        """Precision of the current factors (None: no factorisation)."""
+        return None if self.lu is None else self.lu.dtype
 
     def _norm(self, x: NDArray) -> float:
         return float(np.sqrt(np.mean(x[self._diff] ** 2)))
@@ -328,47 +556,78 @@ class BDFIntegrator(Integrator):
         return self.h
 
     # ------------------------------------------------------------------ stepping
-    def _newton(self, y_pred: NDArray, c: float, psi: NDArray, scale: NDArray):
-        """Solve ``M (psi + d) = c f(y_pred + d)`` by modified Newton; returns (ok, y, d).
+    def _newton(self, c: float) -> int:
+        """Solve ``M (psi + d) = c f(y_pred + d)`` by modified Newton with the current factors.
 
         Convergence test of CVODE/IDA: the iteration stops when ``|dy| min(1, rate)`` is
         below the tolerance, with the convergence rate carried over from earlier steps, so
-        a good predictor with a fresh matrix converges in one iteration.
+        a good predictor with a fresh matrix converges in one iteration; iterations that
+        diverge or are predicted not to converge in the iterations left are abandoned.
+        Returns the outcome; the iterate is in ``self._y_new``, its correction in ``self._d``.
         """
-        d = np.zeros_like(y_pred)
-        y = y_pred.copy()
-        r = np.empty_like(y_pred)
-        if not _phi_in_range(y, self._b):
-            self._failure = _PREDICTOR_OUT_OF_RANGE
-            return False, y, d
-        # the differential correction of a stale factorisation (c_lu != c) is damped
-        factor = 2.0 / (1.0 + c / self.c_lu)
-        rate = self._rate
-        dy_norm_old = 0.0
-        for k in range(NEWTON_MAXITER):
-            f = self._rhs(y)
-            _newton_residual(f, psi, d, self._b, c, self.c_lu, r)
-            dy = self.lu.solve(r)
-            self.stats.newton_iterations += 1
-            dy_norm, ok = _apply_correction(y, d, dy, scale, self._b, factor)
-            if not ok:  # non-finite correction or phi outside (0, 1)
-                self._failure = "a Newton iterate left 0 < phi < 1 or was not finite"
-                return False, y, d
-            if k > 0:
-                rate = max(0.3 * rate, dy_norm / dy_norm_old)
-            if dy_norm * min(1.0, rate) <= self.newton_tol:
-                self._rate = rate
-                return True, y, d
-            if k > 0:
-                observed = dy_norm / dy_norm_old
-                remaining = NEWTON_MAXITER - 1 - k
-                # diverging, or predicted not to converge in the iterations left
-                if observed >= 1.0 or dy_norm * observed**remaining / (1.0 - observed) > self.newton_tol * 10:
-                    break
-            dy_norm_old = dy_norm
+        args = (self._y_pred, self._psi, self._scale, c, self.c_lu, self._rate, self.newton_tol,
+                NEWTON_MAXITER, self._y_new, self._d, self._f, self._r, self._dy)
+        if self.compiled:
+            outcome, rate, iterations = _newton_kernel(self._residual, self._rhs_args,
+                                                       self._lu_kernel_args, *args)
+        else:
+            outcome, rate, iterations = self._newton_python(*args)
+        self.stats.newton_iterations += iterations
+        self.stats.rhs_calls += iterations
         self._rate = rate
-        self._failure = "Newton iterations did not converge"
-        return False, y, d
+        return outcome
+
+    def _newton_python(self, y_pred, psi, scale, c, c_lu, rate, newton_tol, maxiter, y, d, f, r, dy):
+        """:func:`_newton_kernel` step by step from Python (the same arithmetic)."""
+        b = self._b
+        if not _start_newton(y_pred, y, d, b):
+            return _PREDICTOR_OUT, rate, 0
+        factor = 2.0 / (1.0 + c / c_lu)
+        dy_norm_old = 0.0
+        rhs = self.disc.kernels.rhs
+        for k in range(maxiter):
+            rhs(y, f, *self._rhs_args)
+            _newton_residual(f, psi, d, b, c, c_lu, r)
+            self.lu.solve(r, out=dy)
+            dy_norm, ok = _apply_correction(y, d, dy, scale, b, factor)
+            if not ok:
+                return _ITERATE_OUT, rate, k + 1
+            outcome, rate = _rate_update(k, rate, dy_norm, dy_norm_old, newton_tol, maxiter)
+            if outcome == 0:
+                return _CONVERGED, rate, k + 1
+            if outcome == 2:
+                return _NOT_CONVERGED, rate, k + 1
+            dy_norm_old = dy_norm
+        return _NOT_CONVERGED, rate, maxiter
+
+    def _solve_step(self, c: float) -> int:
+        """Newton for the predicted step with coefficient ``c``, refactorising as needed.
+
+        Refactorises (with a Jacobian at the predictor) when ``c`` has moved too far from
+        the factorised one; when Newton fails with an older Jacobian, retries with a fresh
+        one; when it fails with a fresh Jacobian and float32 factors, retries with float64
+        factors. Returns the outcome of the last attempt.
+        """
+        if self.lu is None or abs(c / self.c_lu - 1.0) > self.refactor_threshold:
+            if not self.jac_current:
+                self._refresh_jacobian(self._y_pred)
+            if not self._factor(c):
+                return _SINGULAR
+        while True:
+            outcome = self._newton(c)
+            if outcome in (_CONVERGED, _PREDICTOR_OUT):
+                return outcome  # (a fresh Jacobian cannot help a predictor outside 0 < phi < 1)
+            if not self.jac_current:
+                self._refresh_jacobian(self._y_pred)
+                if not self._factor(c):
+                    return _SINGULAR
+            elif self.lu.dtype == np.float32:
+                self.stats.float64_fallbacks += 1
+                self._hold64 = FLOAT64_HOLD
+                if not self._factor(c, float32=False):
+                    return _SINGULAR
+            else:
+                return outcome
 
     def _reject(self, factor: float) -> None:
         _change_step(self.D, self.order, factor)
@@ -386,40 +645,22 @@ class BDFIntegrator(Integrator):
                     "approaches 0 or 1, a smaller atol may help",
                 )
             order = self.order
-            t_new = self.t + self.h
-            D = self.D
-            y_pred, psi, scale = self._y_pred, self._psi, self._scale
-            _predict(D, order, _GAMMA / self.alpha[order], self.atol, self.rtol, y_pred, psi, scale)
-            c = self.h / self.alpha[order]
-
-            converged = False
-            while True:
-                if (
-                    self.lu is None
-                    or abs(c / self.c_lu - 1.0) > self.refactor_threshold
-                ) and not self._factor(c):
-                    converged = False  # singular Newton matrix: retry with a smaller step
-                    self._failure = "the Newton matrix was singular or not finite"
-                    break
-                converged, y_new, d = self._newton(y_pred, c, psi, scale)
-                if converged or self.jac_current or self._failure == _PREDICTOR_OUT_OF_RANGE:
-                    break  # (a fresh Jacobian cannot help a predictor outside 0 < phi < 1)
-                self.jac = self._jacobian(y_pred)
-                self.jac_current = True
-                self.jac_age = 0
-                self.lu = None
-            if not converged:
+            _predict(self.D, order, self._weights[order], self.atol, self.rtol, self._y_pred,
+                     self._psi, self._scale)
+            outcome = self._solve_step(self.h / self.alpha[order])
+            if outcome != _CONVERGED:
+                self._failure = _FAILURES[outcome]
                 self.stats.newton_failures += 1
                 self._reject(0.25)
                 continue
-
+            y_new = self._y_new
             message = None if self.check is None else self.check(y_new)
             if message is not None:
                 self._failure = message
                 self._reject(0.5)
                 continue
-
-            error_norm = _scaled_norm(d, y_new, self.atol, self.rtol, self.error_const[order], self._b)
+            error_norm = _scaled_norm(self._d, y_new, self.atol, self.rtol,
+                                      self.error_const[order], self._b)
             if error_norm > 1.0:
                 factor = max(MIN_FACTOR, SAFETY * error_norm ** (-1.0 / (order + 1)))
                 self.stats.error_test_failures += 1
@@ -430,39 +671,17 @@ class BDFIntegrator(Integrator):
 
         # accepted
         self.stats.steps += 1
-        self.t = t_new
-        self.y = y_new
+        self.t += self.h
+        self.y[:] = y_new
         self.jac_current = False
         self.jac_age += 1
-        _update_differences(D, order, d)
-        if self.jac_age >= self.jacobian_max_age:
-            self.jac = self._jacobian(y_new)
-            self.jac_current = True
-            self.jac_age = 0
-            self.lu = None
-
-        self.n_equal_steps += 1
-        if self.n_equal_steps < order + 1:
-            return
-        args = (y_new, self.atol, self.rtol)
-        err_m = (
-            _scaled_norm(D[order], *args, self.error_const[order - 1], self._b) if order > 1 else np.inf
+        self.order, factor, self.n_equal_steps = _accept(
+            self.D, order, self._d, y_new, self.n_equal_steps, error_norm, self.error_const,
+            self.max_order, self.atol, self.rtol, self._b, self.max_step / self.h,
         )
-        err_p = (
-            _scaled_norm(D[order + 2], *args, self.error_const[order + 1], self._b)
-            if order < self.max_order
-            else np.inf
-        )
-        with np.errstate(divide="ignore"):
-            norms = np.array([err_m, error_norm, err_p])
-            factors = norms ** (-1.0 / np.arange(order, order + 3))
-        delta = int(np.argmax(factors)) - 1
-        self.order = order + delta
-        factor = min(MAX_FACTOR, SAFETY * float(np.max(factors)))
-        factor = min(factor, self.max_step / self.h)
-        _change_step(self.D, self.order, factor)
         self.h *= factor
-        self.n_equal_steps = 0
+        if self.jac_age >= self.jacobian_max_age:
+            self._refresh_jacobian(y_new)
 
     def _interpolate(self, t: float) -> NDArray:
         order = self.order
@@ -487,8 +706,9 @@ class BDFIntegrator(Integrator):
         """The complete integrator state between two steps (continues bit-identically).
 
         Time, step size, order, the difference array ``D`` (``D[0]`` is the state), the
-        Jacobian, the coefficient of its factorisation (NaN: none), the Newton convergence rate
-        carried between steps and the work counters (``stats_<counter>``).
+        Jacobian, the coefficient of its factorisation (NaN: none) and its precision, the
+        float64 hold after a mixed-precision fallback, the Newton convergence rate carried
+        between steps and the work counters (``stats_<counter>``).
         """
         state: dict[str, Any] = {
             "t": self.t,
@@ -500,6 +720,8 @@ class BDFIntegrator(Integrator):
             "jac_current": self.jac_current,
             "jac_age": self.jac_age,
             "c_lu": self.c_lu if self.lu is not None else np.nan,
+            "lu_float32": bool(self.lu is not None and self.lu.dtype == np.float32),
+            "float64_hold": self._hold64,
             "newton_rate": self._rate,
         }
         state.update(self._stats_state())
@@ -509,8 +731,8 @@ class BDFIntegrator(Integrator):
     def restore(cls, disc: Discretisation, state: Mapping[str, Any], **options: Any) -> BDFIntegrator:
         """A BDF integrator continuing bit-identically from :meth:`checkpoint_state` output.
 
-        The Newton matrix is refactorised with the checkpointed Jacobian and coefficient, so
-        every later step is the step an uninterrupted integration takes.
+        The Newton matrix is refactorised with the checkpointed Jacobian, coefficient and
+        precision, so every later step is the step an uninterrupted integration takes.
         """
         D = np.array(state["D"], dtype=float)
         integ = cls(disc, float(state["t"]), D[0], **options)
@@ -525,10 +747,11 @@ class BDFIntegrator(Integrator):
         integ.jac_age = int(state["jac_age"])
         c_lu = float(state["c_lu"])
         if np.isfinite(c_lu):
-            integ._factor(c_lu)
+            integ._factor(c_lu, float32=bool(state.get("lu_float32", False)))
         else:
             integ.lu = None
             integ.c_lu = np.nan
+        integ._hold64 = int(state.get("float64_hold", 0))
         integ._rate = float(state["newton_rate"])
-        integ.stats = cls._stats_from_state(state)
+        integ.stats = BDFStats.from_dict({k[6:]: v for k, v in state.items() if k.startswith("stats_")})
         return integ
