@@ -10,15 +10,18 @@ import scipy.sparse.linalg as spla
 
 from gelphase.linalg import (
     DEFAULT_PIVOT_TOL,
+    DEFAULT_PIVOT_TOL_FLOAT32,
     CyclicBlockBandedLU,
     SingularMatrixError,
     check_blocks,
     factorize,
     matvec,
+    solve_kernel,
     to_sparse,
 )
 
 EPS = np.finfo(float).eps
+EPS32 = float(np.finfo(np.float32).eps)
 LAYOUTS = [(b, p) for b in (1, 2, 3, 4) for p in (1, 2)]
 
 
@@ -432,3 +435,130 @@ def test_other_argument_errors():
         lu.solve(np.ones((12, 2, 1)))
     with pytest.raises(ValueError, match=re.escape("out must be a C-contiguous float64 array of shape (12,)")):
         lu.solve(np.ones(12), out=np.ones(11))
+
+
+# --------------------------------------------------------------------------- float32 factors
+def backward_error(blocks: np.ndarray, x: np.ndarray, rhs: np.ndarray) -> float:
+    A = to_sparse(blocks)
+    return float(np.abs(A @ x - rhs).max() / (abs(A).sum(axis=1).max() * np.abs(x).max()))
+
+
+@pytest.mark.parametrize("b, p", LAYOUTS)
+def test_float32_solves_to_float32_accuracy_all_small_sizes(b, p):
+    """Dense and frontal phases: the float32 factors solve to float32 rounding (times growth)."""
+    rng = np.random.default_rng(b * 7 + p + 100)
+    for n in list(range(2 * p + 1, 2 * p + 1 + (4 * p + 2) + 6)) + [60]:
+        blocks = random_blocks(n, p, b, seed=n, shift=0.5)
+        rhs = rng.standard_normal(n * b)
+        lu = CyclicBlockBandedLU(blocks, dtype=np.float32)
+        assert lu.dtype == np.float32 and lu._Lv.dtype == lu._Uf.dtype == lu._T.dtype == np.float32
+        x = lu.solve(rhs)
+        assert x.dtype == np.float64
+        assert backward_error(blocks, x, rhs) < 50 * EPS32
+        A = dense(blocks)
+        xref = np.linalg.solve(A, rhs)
+        fwd = np.linalg.norm(x - xref) / np.linalg.norm(xref)
+        assert fwd < 50 * EPS32 * np.linalg.cond(A, np.inf)
+        assert fwd > EPS  # it is a float32 factorisation, not the float64 one
+
+
+@pytest.mark.parametrize("c", [1e-2, 1.0, 1e2, 1e4])
+def test_float32_model_matrix_residual_and_refinement(c):
+    """Model-like Newton matrices: a float32-accurate solve, and iterative refinement with the
+    residual in float64 (what the mixed-precision Newton iteration does) reaches float64 accuracy."""
+    n, b = 3000, 3
+    blocks = model_like_blocks(n, b, c)
+    rhs = np.random.default_rng(27).standard_normal(n * b)
+    lu32 = CyclicBlockBandedLU(blocks, dtype="float32")
+    x = lu32.solve(rhs)
+    assert backward_error(blocks, x, rhs) < 1e2 * EPS32
+    A = to_sparse(blocks)
+    x64 = CyclicBlockBandedLU(blocks).solve(rhs)
+    for _ in range(6):
+        x += lu32.solve(rhs - A @ x)
+    assert backward_error(blocks, x, rhs) < 1e-14
+    assert backward_error(blocks, x64, rhs) < 1e-14
+    # two backward-stable solutions: they differ by at most cond(A) * eps (cond < 1e7 here)
+    np.testing.assert_allclose(x, x64, rtol=0, atol=1e-8 * np.abs(x64).max())
+    assert lu32.nbytes < 0.6 * CyclicBlockBandedLU(blocks).nbytes
+
+
+def test_float32_multiple_rhs_out_and_refactor():
+    blocks = random_blocks(50, 2, 3, seed=28, shift=2.0)
+    lu = CyclicBlockBandedLU(blocks, dtype=np.float32)
+    rng = np.random.default_rng(29)
+    R = rng.standard_normal((150, 5))
+    X = lu.solve(R)
+    for k in range(5):
+        np.testing.assert_allclose(X[:, k], lu.solve(R[:, k]), rtol=1e-12, atol=1e-14)
+    out = np.empty(150)
+    assert lu.solve(R[:, 0], out=out) is out
+    blocks2 = random_blocks(50, 2, 3, seed=30, shift=2.0)
+    U = lu._Uf
+    lu.refactor(blocks2)
+    assert lu._Uf is U and U.dtype == np.float32
+    assert backward_error(blocks2, lu.solve(R[:, 1]), R[:, 1]) < 50 * EPS32
+    assert "float32" in repr(lu)
+
+
+def test_float32_flushes_below_its_own_threshold():
+    """Entries of the float32 front below 2**-63 are flushed (products stay normal numbers)."""
+    n, p, b = 2500, 1, 2
+    blocks = random_blocks(n, p, b, seed=19, shift=6.0)
+    rhs = np.random.default_rng(20).standard_normal(n * b)
+    lu = CyclicBlockBandedLU(blocks, dtype=np.float32)
+    x = lu.solve(rhs)
+    assert backward_error(blocks, x, rhs) < 50 * EPS32
+    used = lu._Uf[: lu._nU]
+    tiny = np.abs(used[used != 0])
+    assert tiny.size and tiny.min() >= 2.0**-63
+    assert lu._nU < 0.8 * lu._J0 * (lu._W + lu._kc)
+
+
+def test_float32_pivot_tolerance_and_singular_matrices():
+    assert CyclicBlockBandedLU(random_blocks(9, 1, 2, seed=31, shift=3.0), dtype="float32").pivot_tol == DEFAULT_PIVOT_TOL_FLOAT32
+    assert DEFAULT_PIVOT_TOL_FLOAT32 == pytest.approx(1e3 * EPS32)
+    n = 1000
+    lap = np.zeros((n, 3, 1, 1))
+    lap[:, :, 0, 0] = [-1.0, 2.0, -1.0]
+    with pytest.raises(SingularMatrixError, match=re.escape(f"pivot {n - 1} (grid point {n - 1}, unknown 0)")):
+        CyclicBlockBandedLU(lap, dtype=np.float32)
+    # nearly singular for float32 (smallest pivot ~1e-6 of its column), fine for float64
+    near = lap.copy()
+    near[:, 1, 0, 0] += 1e-8
+    CyclicBlockBandedLU(near)
+    with pytest.raises(SingularMatrixError):
+        CyclicBlockBandedLU(near, dtype=np.float32)
+    lu = CyclicBlockBandedLU(near, dtype=np.float32, pivot_tol=1e-9)
+    assert lu.min_pivot < 1e-4
+
+
+@pytest.mark.parametrize("dtype", ["float16", np.int64, "complex128", "nonsense"])
+def test_unsupported_factor_dtypes(dtype):
+    with pytest.raises(ValueError, match=r"dtype = .* is not supported: choose float64 or float32"):
+        CyclicBlockBandedLU(random_blocks(6, 1, 2, seed=32, shift=4.0), dtype=dtype)
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_solve_kernel_from_compiled_code(dtype):
+    """``solve_kernel(*lu.kernel_args(), rhs, x)`` inside numba gives what ``solve`` gives."""
+    import numba
+
+    @numba.njit
+    def solve_twice(args, rhs, x):
+        solve_kernel(*args, rhs, x)
+        solve_kernel(*args, x, x)  # in place
+
+    for n, p, b in ((7, 1, 2), (60, 2, 3)):  # dense and frontal
+        blocks = random_blocks(n, p, b, seed=33, shift=3.0)
+        lu = CyclicBlockBandedLU(blocks, dtype=dtype)
+        rhs = np.random.default_rng(34).standard_normal(n * b)
+        x = np.empty_like(rhs)
+        solve_twice(lu.kernel_args(), rhs, x)
+        np.testing.assert_array_equal(x, lu.solve(lu.solve(rhs)))
+    bad = np.zeros((10, 3, 1, 1))
+    bad[:, :, 0, 0] = [-1.0, 2.0, -1.0]
+    with pytest.raises(SingularMatrixError):
+        lu.refactor(bad)
+    with pytest.raises(RuntimeError, match="no valid factorisation"):
+        lu.kernel_args()

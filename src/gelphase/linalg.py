@@ -937,9 +937,9 @@ class CyclicBlockBandedLU:
                  dtype: DTypeLike = np.float64) -> None:
         try:
             dt = np.dtype(dtype)
-        except TypeError:
+        except (TypeError, KeyError, ValueError):
             dt = None
-        if dt not in FACTOR_DTYPES:
+        if dt is None or dt not in FACTOR_DTYPES:
             raise ValueError(f"dtype = {dtype!r} is not supported: choose float64 or float32")
         if pivot_tol is None:
             pivot_tol = DEFAULT_PIVOT_TOL if dt == np.float64 else DEFAULT_PIVOT_TOL_FLOAT32

@@ -393,6 +393,10 @@ class BDFIntegrator(Integrator):
     newton_tol : float
         Newton iterations stop when the estimated remaining error, in the norm of the local
         error test (weights ``atol + rtol |y|``), is below this (0.1, as CVODE).
+    slow_newton_refresh : int
+        After an accepted step whose Newton iteration needed at least this many iterations
+        with a Jacobian from an earlier step, the next step starts with a fresh Jacobian and
+        factorisation (0: never).
     mixed_precision : bool
         Factorise the Newton matrix in float32 (the residual and the corrections stay float64),
         falling back to float64 factors where Newton does not converge with them. Only with
@@ -423,6 +427,7 @@ class BDFIntegrator(Integrator):
         linear_solver: str = "block",
         min_step: float = 1e-14,
         newton_tol: float = 0.1,
+        slow_newton_refresh: int = 3,
         mixed_precision: bool = False,
         compiled: bool = True,
     ) -> None:
@@ -444,6 +449,7 @@ class BDFIntegrator(Integrator):
         self.linear_solver = linear_solver
         self.min_step = float(min_step)
         self.newton_tol = float(newton_tol)
+        self.slow_newton_refresh = int(slow_newton_refresh)
         self.mixed_precision = bool(mixed_precision)
         self.compiled = bool(compiled) and linear_solver == "block"
 
@@ -476,6 +482,8 @@ class BDFIntegrator(Integrator):
         self.c_lu = np.nan
         self._rate = 1.0
         self._hold64 = 0  # factorisations left in float64 after a fallback
+        self._iterations = 0  # Newton iterations of the last attempt
+        self._fresh_newton = True  # ... and whether its Jacobian was evaluated in that step
 
     # ------------------------------------------------------------------ plumbing
     def _rhs(self, y: NDArray) -> NDArray:
@@ -575,6 +583,7 @@ class BDFIntegrator(Integrator):
         self.stats.newton_iterations += iterations
         self.stats.rhs_calls += iterations
         self._rate = rate
+        self._iterations = iterations
         return outcome
 
     def _newton_python(self, y_pred, psi, scale, c, c_lu, rate, newton_tol, maxiter, y, d, f, r, dy):
@@ -614,6 +623,7 @@ class BDFIntegrator(Integrator):
             if not self._factor(c):
                 return _SINGULAR
         while True:
+            self._fresh_newton = self.jac_current
             outcome = self._newton(c)
             if outcome in (_CONVERGED, _PREDICTOR_OUT):
                 return outcome  # (a fresh Jacobian cannot help a predictor outside 0 < phi < 1)
@@ -682,6 +692,9 @@ class BDFIntegrator(Integrator):
         self.h *= factor
         if self.jac_age >= self.jacobian_max_age:
             self._refresh_jacobian(y_new)
+        elif 0 < self.slow_newton_refresh <= self._iterations and not self._fresh_newton:
+            # slow convergence with an old Jacobian: the next step would likely fail with it
+            self.lu = None  # refactorised with a Jacobian at the next predictor
 
     def _interpolate(self, t: float) -> NDArray:
         order = self.order
