@@ -64,3 +64,159 @@ def test_bad_options():
         BDFIntegrator(disc, 0.0, y0, max_order=7)
     with pytest.raises(ValueError, match=r"linear_solver = 'lapack': choose 'block' or 'splu'"):
         BDFIntegrator(disc, 0.0, y0, linear_solver="lapack")
+
+
+# --------------------------------------------------------------------------- new options
+def _state_through_npz(state: dict) -> dict:
+    import io
+
+    buf = io.BytesIO()
+    np.savez(buf, **state)
+    buf.seek(0)
+    with np.load(buf, allow_pickle=False) as data:
+        return {k: data[k] for k in data.files}
+
+
+def _size_problem(ell, chi, L=1000.0, seed=1):
+    """B1 (ell = 2) and B3 (ell = 0) of benchmarks/bench_simulation.py: N = 2000 points."""
+    params = Parameters(phi_mean=0.4, chi=chi, G=0.01, K=0.01, ell=ell)
+    grid = PeriodicGrid(L, 0.5)
+    disc = Discretisation(params, grid)
+    return disc, disc.consistent_state(initial_profile(params, grid, seed, 1e-3))
+
+
+@pytest.mark.parametrize("ell, chi, times", [(2.0, 3.0, (100.0, 300.0)), (0.0, 2.5, (300.0, 3000.0))])
+def test_mixed_precision_equals_float64_to_the_tolerance(ell, chi, times):
+    """Float32 factors with a float64 residual converge to the float64 solution of each step."""
+    disc, y0 = _size_problem(ell, chi)
+    rtol = 1e-6
+    mixed = BDFIntegrator(disc, 0.0, y0, rtol=rtol, atol=1e-8, mixed_precision=True)
+    plain = BDFIntegrator(disc, 0.0, y0, rtol=rtol, atol=1e-8, mixed_precision=False)
+    b = disc.n_fields
+    for t in times:
+        ym, yp = mixed.advance(t), plain.advance(t)
+        assert np.max(np.abs(ym - yp)[::b]) < 0.1 * rtol
+    assert set(mixed._lu_stores) == {"float32"} and set(plain._lu_stores) == {"float64"}
+    assert mixed.stats.float64_fallbacks == 0
+    assert np.ptp(ym[::b]) > 0.3  # phase separated
+    # the work is the same: float32 factors cost no extra Newton iterations here
+    assert mixed.stats.newton_iterations <= 1.05 * plain.stats.newton_iterations
+
+
+def _large_step_problem():
+    """A small stiff run into the coarsening regime: steps of ~1e6, c = h / alpha ~ 1e5."""
+    return _problem(ell=2.0, L=50.0, seed=3)
+
+
+def test_badly_conditioned_newton_matrix_falls_back_to_float64():
+    """At c ~ 1e5 the Newton matrix is too ill-conditioned for float32 factors: the
+    integrator refactorises in float64 (counted), holds float64 for a while and stays accurate."""
+    disc, y0 = _large_step_problem()
+    mixed = BDFIntegrator(disc, 0.0, y0, mixed_precision=True)
+    mixed.advance(1e4)
+    assert mixed.stats.float64_fallbacks == 0 and mixed.lu_dtype == np.float32
+    ym = mixed.advance(1e7)
+    assert mixed.h > 1e5
+    assert mixed.stats.float64_fallbacks >= 1
+    plain = BDFIntegrator(disc, 0.0, y0, mixed_precision=False)
+    yp = plain.advance(1e7)
+    assert plain.stats.float64_fallbacks == 0
+    assert np.max(np.abs(ym - yp)[:: disc.n_fields]) < 1e-5
+
+
+def test_newton_failure_with_float32_factors_falls_back(monkeypatch):
+    """Without the pivot guard, float32 factors of a huge first step are garbage: Newton fails
+    with a fresh Jacobian, and the same matrix is refactorised in float64 before h is cut."""
+    from gelphase.integrators import bdf
+
+    monkeypatch.setattr(bdf, "FLOAT32_PIVOT_TOL", 0.0)
+    disc, y0 = _problem(ell=2.0, L=50.0)
+    calls = []
+    original = BDFIntegrator._factor
+
+    def spy(self, c, float32=None):
+        ok = original(self, c, float32)
+        calls.append((c, self.lu_dtype, self.stats.float64_fallbacks))
+        return ok
+
+    monkeypatch.setattr(BDFIntegrator, "_factor", spy)
+    integ = BDFIntegrator(disc, 0.0, y0, mixed_precision=True, first_step=1e9)
+    y = integ.advance(10.0)
+    assert integ.stats.float64_fallbacks >= 1
+    # the first fallback refactorised the same matrix (same c) in float64
+    first = next(i for i, (_, _, fb) in enumerate(calls) if fb == 1)
+    assert calls[first - 1][1] == np.float32 and calls[first][1] == np.float64
+    assert calls[first][0] == calls[first - 1][0]
+    ref = BDFIntegrator(disc, 0.0, y0, mixed_precision=False).advance(10.0)
+    assert np.max(np.abs(y - ref)[:: disc.n_fields]) < 1e-5
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        dict(mixed_precision=True),
+        dict(mixed_precision=False),
+        dict(mixed_precision=True, compiled=False),
+        dict(slow_newton_refresh=0),
+        dict(linear_solver="splu"),
+    ],
+    ids=["mixed", "float64", "mixed-python", "no-refresh", "splu"],
+)
+def test_round_trip_is_bit_identical_with_every_option(options):
+    disc, y0 = _problem(ell=2.0)
+    a = BDFIntegrator(disc, 0.0, y0, **options)
+    a.advance(300.0)
+    state = _state_through_npz(a.checkpoint_state())
+    b = BDFIntegrator.restore(disc, state, **options)
+    for t in (500.0, 2000.0, 1e4):
+        np.testing.assert_array_equal(a.advance(t), b.advance(t))
+    assert a.stats == b.stats.__class__(**{**b.stats.as_dict(), "wall_time": a.stats.wall_time})
+
+
+def test_round_trip_during_the_float64_hold_is_bit_identical():
+    """A checkpoint taken while float64 factors are held after a fallback continues identically."""
+    disc, y0 = _large_step_problem()
+    a = BDFIntegrator(disc, 0.0, y0, mixed_precision=True)
+    t = 1e4
+    while a.stats.float64_fallbacks == 0:
+        t *= 1.5
+        a.advance(t)
+    assert a._hold64 > 0 and a.lu_dtype == np.float64
+    state = _state_through_npz(a.checkpoint_state())
+    assert not state["lu_float32"] and state["float64_hold"] > 0
+    b = BDFIntegrator.restore(disc, state, mixed_precision=True)
+    for t_out in (2 * t, 1e7, 3e7):
+        np.testing.assert_array_equal(a.advance(t_out), b.advance(t_out))
+    assert a.stats.factorizations == b.stats.factorizations
+    assert a.stats.float64_fallbacks == b.stats.float64_fallbacks
+
+
+@pytest.mark.parametrize("mixed", [False, True])
+def test_compiled_and_python_newton_iterations_are_identical(mixed):
+    """The compiled Newton kernel and its step-by-step Python twin do the same arithmetic."""
+    disc, y0 = _problem(ell=2.0, L=50.0)
+    a = BDFIntegrator(disc, 0.0, y0, mixed_precision=mixed, compiled=True)
+    b = BDFIntegrator(disc, 0.0, y0, mixed_precision=mixed, compiled=False)
+    for t in (10.0, 100.0, 1000.0):
+        np.testing.assert_array_equal(a.advance(t), b.advance(t))
+    sa, sb = a.stats.as_dict(), b.stats.as_dict()
+    sa.pop("wall_time"), sb.pop("wall_time")
+    assert sa == sb
+
+
+def test_slow_newton_convergence_refreshes_the_jacobian():
+    disc, y0 = _problem(ell=2.0)
+    on = BDFIntegrator(disc, 0.0, y0)
+    off = BDFIntegrator(disc, 0.0, y0, slow_newton_refresh=0)
+    b = disc.n_fields
+    np.testing.assert_allclose(on.advance(1e4)[::b], off.advance(1e4)[::b], atol=1e-4)
+    assert on.stats.newton_iterations < off.stats.newton_iterations
+    assert on.stats.newton_iterations < 2.8 * on.stats.steps
+    # every factorisation starts from a Jacobian of its own step
+    assert on.stats.factorizations - on.stats.jacobians <= 2
+
+
+def test_bad_mixed_precision_options():
+    disc, y0 = _problem(L=20.0)
+    with pytest.raises(ValueError, match=r"mixed_precision = True needs linear_solver = 'block'"):
+        BDFIntegrator(disc, 0.0, y0, mixed_precision=True, linear_solver="splu")
