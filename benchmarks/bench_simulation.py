@@ -2,18 +2,24 @@
 
 Runs gelphase's own integrator ("bdf") and the SUNDIALS IDA backend ("ida") side by side, in
 one process, on the same residual, Jacobian, initial state and output times, and prints wall
-time, steps, factorisations, residual calls, the accuracy reached (max |phi - phi_ref| at a fixed
-early time against a tight-tolerance run) and the ratio of wall times. With ``--scaling`` it
-also prints the cost per step against N.
+and CPU time, steps, factorisations, residual calls, the accuracy reached (max and RMS of
+|phi - phi_ref| at a fixed early time against a tight-tolerance run) and the ratios of the
+times. With ``--scaling`` it also prints the cost per step against N.
+
+A solver entry is ``name[+option=value...][@rtol]``: ``bdf+mixed_precision=False`` runs the
+bdf integrator with float64 factors, ``bdf@2e-7`` at a tighter tolerance. ``--repeat k`` runs
+every entry k times, interleaved, and reports the fastest run (the counts do not change).
 
     python benchmarks/bench_simulation.py                      # B1 and B3, both solvers
     python benchmarks/bench_simulation.py --problems P1 --solvers bdf
+    python benchmarks/bench_simulation.py --solvers bdf,bdf+mixed_precision=False,ida --repeat 3
     python benchmarks/bench_simulation.py --scaling
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
 import time
 
 import numpy as np
@@ -48,13 +54,25 @@ def droplets(phi: np.ndarray, threshold: float = 0.4) -> int:
     return int(np.sum(below & ~np.roll(below, 1)))
 
 
-def run(disc, y0, times, solver: str, rtol: float, atol: float):
+def parse_entry(entry: str, rtol: float) -> tuple[str, dict, float]:
+    """``name[+option=value...][@rtol]`` -> (name, options, rtol)."""
+    spec, _, tol = entry.partition("@")
+    solver, *opts = spec.split("+")
+    options = {}
+    for opt in opts:
+        key, _, value = opt.partition("=")
+        options[key] = ast.literal_eval(value)
+    return solver, options, float(tol) if tol else rtol
+
+
+def run(disc, y0, times, solver: str, rtol: float, atol: float, options: dict | None = None):
     cls = get_integrator(solver)
-    integ = cls(disc, 0.0, y0, rtol=rtol, atol=atol)
+    integ = cls(disc, 0.0, y0, rtol=rtol, atol=atol, **(options or {}))
     b = disc.n_fields
     out = {}
     counts = {}
     start = time.perf_counter()
+    cpu = time.process_time()
     for t in times:
         y = integ.advance(t)
         if t == T_ACCURACY:
@@ -62,44 +80,63 @@ def run(disc, y0, times, solver: str, rtol: float, atol: float):
         if np.isclose(np.log10(t), np.round(np.log10(t))):
             counts[t] = droplets(y[::b])
     wall = time.perf_counter() - start
-    return wall, integ.stats, out["phi_acc"], counts
+    cpu = time.process_time() - cpu
+    return wall, cpu, integ, out["phi_acc"], counts
 
 
-def compare(name: str, solvers: list[str], rtol: float, atol: float) -> None:
+def compare(name: str, solvers: list[str], rtol: float, atol: float, repeat: int = 1) -> None:
     disc, y0, times = setup(name)
-    ref_integ = get_integrator("bdf")(disc, 0.0, y0, rtol=1e-10, atol=1e-12)
+    ref_integ = get_integrator("bdf")(disc, 0.0, y0, rtol=1e-10, atol=1e-12, mixed_precision=False)
     phi_ref = ref_integ.advance(T_ACCURACY)[:: disc.n_fields]
     print(f"\n{name}: N = {disc.n_points}, unknowns = {disc.size}, t_end = {times[-1]:g}, "
-          f"rtol = {rtol:g}, atol = {atol:g}; accuracy = max|phi - phi_ref| at t = {T_ACCURACY:g}")
-    print(f"{'solver':>6} {'wall s':>9} {'steps':>7} {'failed':>7} {'jac':>6} {'LU':>6} "
-          f"{'rhs':>7} {'newton':>7} {'error':>9}  droplets at t = 1e2, 1e3, ...")
+          f"rtol = {rtol:g}, atol = {atol:g}; error = max and RMS of |phi - phi_ref| at "
+          f"t = {T_ACCURACY:g}" + (f"; times: fastest of {repeat} interleaved runs" if repeat > 1 else ""))
+    width = max(6, *(len(e) for e in solvers))
+    print(f"{'solver':>{width}} {'wall s':>8} {'cpu s':>8} {'steps':>6} {'failed':>6} {'jac':>5} {'LU':>5} "
+          f"{'f64 fb':>6} {'newton':>6} {'n/step':>6} {'error':>8} {'rms err':>8}  droplets at t = 1e2, 1e3, ...")
+    best: dict[str, tuple[float, float]] = {}
+    results = {}
+    for rep in range(repeat):
+        for entry in solvers:
+            solver, options, rt = parse_entry(entry, rtol)
+            try:
+                wall, cpu, integ, phi_acc, counts = run(disc, y0, times, solver, rt, atol * rt / rtol, options)
+            except ImportError as exc:
+                if rep == 0:
+                    print(f"{entry:>{width}} unavailable: {exc}")
+                continue
+            w, c = best.get(entry, (np.inf, np.inf))
+            best[entry] = (min(w, wall), min(c, cpu))
+            results[entry] = (integ, phi_acc, counts)
     walls = {}
+    cpus = {}
     for entry in solvers:
-        # "name" or "name@rtol" (e.g. bdf@3e-7 to match the accuracy of another solver)
-        solver, _, tol = entry.partition("@")
-        rt = float(tol) if tol else rtol
-        try:
-            wall, st, phi_acc, counts = run(disc, y0, times, solver, rt, atol * rt / rtol)
-        except ImportError as exc:
-            print(f"{entry:>6} unavailable: {exc}")
+        if entry not in results:
             continue
-        walls[entry] = wall
+        integ, phi_acc, counts = results[entry]
+        st = integ.stats
+        wall, cpu = best[entry]
+        walls[entry], cpus[entry] = wall, cpu
         err = np.max(np.abs(phi_acc - phi_ref))
+        rms = np.sqrt(np.mean((phi_acc - phi_ref) ** 2))
         cs = ", ".join(str(counts[t]) for t in sorted(counts) if t >= 100)
-        print(f"{entry:>6} {wall:9.2f} {st.steps:7d} {st.failed_steps:7d} {st.jacobians:6d} "
-              f"{st.factorizations:6d} {st.rhs_calls:7d} {st.newton_iterations:7d} {err:9.2e}  {cs}")
-        if entry == "bdf":
-            floor = kernel_floor(disc, y0, st)
-            print(f"{'':>6} floor of the bdf run (its counts x kernel costs measured now): "
+        fb = getattr(st, "float64_fallbacks", None)
+        print(f"{entry:>{width}} {wall:8.2f} {cpu:8.2f} {st.steps:6d} {st.failed_steps:6d} {st.jacobians:5d} "
+              f"{st.factorizations:5d} {'-' if fb is None else fb:>6} {st.newton_iterations:6d} "
+              f"{st.newton_iterations / st.steps:6.2f} {err:8.2e} {rms:8.2e}  {cs}")
+        if entry.startswith("bdf") and "@" not in entry:
+            floor = kernel_floor(disc, y0, st, getattr(integ, "mixed_precision", False))
+            print(f"{'':>{width}} floor (the run's counts x kernel costs measured now, hot caches): "
                   f"{floor['total']:.2f} s = LU {floor['lu']:.2f} + Newton solves {floor['solve']:.2f} "
                   f"+ residuals {floor['rhs']:.2f} + Jacobians {floor['jac']:.2f}; "
-                  f"the rest ({wall - floor['total']:.2f} s) is integrator overhead")
-    for entry, wall in walls.items():
+                  f"the rest ({cpu - floor['total']:.2f} s CPU) is integrator work and cache misses")
+    for entry in walls:
         if entry.startswith("bdf") and "ida" in walls:
-            print(f"ratio ida / {entry} wall time: {walls['ida'] / wall:.1f}x")
+            print(f"ratio ida / {entry}: wall time {walls['ida'] / walls[entry]:.1f}x, "
+                  f"CPU time {cpus['ida'] / cpus[entry]:.1f}x")
 
 
-def kernel_floor(disc, y0, st) -> dict[str, float]:
+def kernel_floor(disc, y0, st, float32: bool = False) -> dict[str, float]:
     """Cost of the kernels alone for the counts of a run: the floor of any BDF on them."""
     from gelphase.linalg import CyclicBlockBandedLU
 
@@ -107,18 +144,19 @@ def kernel_floor(disc, y0, st) -> dict[str, float]:
     A = -10.0 * disc.jacobian(y0)
     A[:, 2, np.arange(b), np.arange(b)] += disc.mass_diagonal[:b]
     reps = max(3, 200000 // disc.size)
+    dtype = np.float32 if float32 else np.float64
 
     def timed(fn):
         fn()
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         for _ in range(reps):
             fn()
-        return (time.perf_counter() - t0) / reps
+        return (time.process_time() - t0) / reps
 
-    lu = CyclicBlockBandedLU(A)
+    lu = CyclicBlockBandedLU(A, dtype=dtype)
     r = np.ones(disc.size)
     costs = {
-        "lu": timed(lambda: CyclicBlockBandedLU(A)) * st.factorizations,
+        "lu": timed(lambda: lu.refactor(A)) * st.factorizations,
         "solve": timed(lambda: lu.solve(r)) * st.newton_iterations,
         "rhs": timed(lambda: disc.rhs(y0)) * st.rhs_calls,
         "jac": timed(lambda: disc.jacobian(y0)) * st.jacobians,
@@ -173,11 +211,12 @@ def main() -> None:
     parser.add_argument("--solvers", default="bdf,ida")
     parser.add_argument("--rtol", type=float, default=1e-6)
     parser.add_argument("--atol", type=float, default=1e-8)
+    parser.add_argument("--repeat", type=int, default=1, help="runs per solver entry (fastest is shown)")
     parser.add_argument("--scaling", action="store_true")
     args = parser.parse_args()
     for name in args.problems.split(","):
         if name:
-            compare(name, args.solvers.split(","), args.rtol, args.atol)
+            compare(name, args.solvers.split(","), args.rtol, args.atol, args.repeat)
     if args.scaling:
         scaling()
 

@@ -317,11 +317,11 @@ def _newton_matrix(jac, c, mass, out):
     """``out = M - c J`` in block storage (M diagonal, one value per field)."""
     n, w, b, _ = jac.shape
     p = (w - 1) // 2
+    src = jac.reshape(jac.size)  # C-contiguous: one flat, vectorised pass
+    dst = out.reshape(out.size)
+    for k in range(src.size):
+        dst[k] = -c * src[k]
     for i in range(n):
-        for d in range(w):
-            for r in range(b):
-                for q in range(b):
-                    out[i, d, r, q] = -c * jac[i, d, r, q]
         for r in range(b):
             out[i, p, r, r] += mass[r]
 
