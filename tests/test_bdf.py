@@ -158,9 +158,10 @@ def test_newton_failure_with_float32_factors_falls_back(monkeypatch):
         dict(mixed_precision=False),
         dict(mixed_precision=True, compiled=False),
         dict(slow_newton_refresh=0),
+        dict(fresh_rate_safety=0.0, refactor_jacobian=False, slow_newton_refresh=0),
         dict(linear_solver="splu"),
     ],
-    ids=["mixed", "float64", "mixed-python", "no-refresh", "splu"],
+    ids=["mixed", "float64", "mixed-python", "no-refresh", "previous-heuristics", "splu"],
 )
 def test_round_trip_is_bit_identical_with_every_option(options):
     disc, y0 = _problem(ell=2.0)
@@ -216,7 +217,25 @@ def test_slow_newton_convergence_refreshes_the_jacobian():
     assert on.stats.factorizations - on.stats.jacobians <= 2
 
 
-def test_bad_mixed_precision_options():
+def test_first_iterate_of_a_fresh_factorisation_is_accepted_with_the_observed_rate():
+    """With a Jacobian and factorisation of the step itself, Newton contracts by ~1e-3 per
+    iteration; accepting the first iterate on the rate observed at the previous fresh
+    factorisation saves iterations without changing the steps or the solution."""
+    disc, y0 = _problem(ell=2.0)
+    on = BDFIntegrator(disc, 0.0, y0)
+    off = BDFIntegrator(disc, 0.0, y0, fresh_rate_safety=0.0)
+    b = disc.n_fields
+    for t in (100.0, 1e3, 1e4):
+        ya, yb = on.advance(t), off.advance(t)
+        assert np.max(np.abs(ya - yb)[::b]) < 1e-6  # the tolerance of the runs
+    assert on.stats.newton_iterations < 0.97 * off.stats.newton_iterations
+    assert abs(on.stats.steps - off.stats.steps) <= 0.02 * off.stats.steps
+    assert 0.0 < on._fresh_rate < 0.1  # the contraction of Newton with a fresh matrix
+
+
+def test_bad_options_of_the_newton_iteration():
     disc, y0 = _problem(L=20.0)
-    with pytest.raises(ValueError, match=r"mixed_precision = True needs linear_solver = 'block'"):
-        BDFIntegrator(disc, 0.0, y0, mixed_precision=True, linear_solver="splu")
+    assert BDFIntegrator(disc, 0.0, y0).mixed_precision  # the default
+    assert not BDFIntegrator(disc, 0.0, y0, linear_solver="splu").mixed_precision  # float64 only
+    with pytest.raises(ValueError, match=r"fresh_rate_safety = -1.0 is out of range: it must be >= 0"):
+        BDFIntegrator(disc, 0.0, y0, fresh_rate_safety=-1.0)

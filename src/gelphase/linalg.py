@@ -79,7 +79,23 @@ The solve replays the elimination on the right-hand side (at most ``F`` multipli
 row) and back-substitutes with ``U`` (at most ``W - 1 + kc`` entries per row); several
 right-hand sides are processed four at a time. All kernels are compiled with numba
 (``cache=True``): the first call in a fresh environment compiles them (a few seconds),
-later processes load the cache.
+later processes load the cache. Compiled callers can call the one-vector solve
+:func:`solve_kernel` directly with :meth:`CyclicBlockBandedLU.kernel_args`.
+
+Precision of the factors
+------------------------
+``CyclicBlockBandedLU(blocks, dtype=np.float32)`` runs the elimination in float32 and
+stores the factors (``L``, ``U``, the dense tail) in float32; the row scales stay float64
+(they are powers of two up to ``2**1022``). The same kernels serve both precisions: numba
+compiles one specialisation per dtype of the front and factor arrays, and the flush
+threshold (``2**-500`` for float64, ``2**-63`` for float32: products of two kept entries
+stay normal numbers) and the default pivot tolerance (1000 machine epsilons of the
+precision) follow the dtype. The solves read the float32 factors but take and return
+float64 vectors and accumulate in float64, so a solve is the exact solution of a matrix
+within float32 rounding (times the growth of the elimination) of ``A`` and costs half the
+memory traffic for the factors. That is what a Newton iteration with its residual in
+float64 needs (iterative refinement: :mod:`gelphase.integrators.bdf` uses it with a
+fallback to float64 factors where the iteration does not converge).
 """
 
 from __future__ import annotations

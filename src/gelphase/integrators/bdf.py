@@ -63,6 +63,12 @@ MAX_FACTOR = 10.0
 SAFETY = 0.9
 #: factorisations kept in float64 after a fallback from float32 factors
 FLOAT64_HOLD = 20
+#: first Newton iterate with a fresh factorisation: accepted when its correction times this
+#: factor times the contraction rate observed at the last fresh factorisation is below the
+#: Newton tolerance
+FRESH_RATE_SAFETY = 10.0
+#: the stored rate grows by this factor with every first iterate accepted unverified
+FRESH_RATE_GROWTH = 2.0
 #: pivot tolerance of the float32 factorisations (relative to the row-equilibrated column):
 #: pivots this small leave float32 factors unable to resolve the matrix (fallback to float64)
 FLOAT32_PIVOT_TOL = 1e-6
@@ -252,14 +258,16 @@ def _newton_kernel(rhs, rhs_args, lu, y_pred, psi, scale, c, c_lu, rate, newton_
 
     ``rhs`` is the discretisation's compiled residual (a first-class function, called as
     ``rhs(y, out, *rhs_args)``), ``lu`` the arguments of :func:`gelphase.linalg.solve_kernel`
-    for the current factorisation. Returns ``(outcome, rate, iterations)``; the iterate is
-    left in ``y``, its correction from the predictor in ``d``.
+    for the current factorisation. Returns ``(outcome, rate, iterations, first_ratio)``
+    (``first_ratio``: the contraction ``|dy_1| / |dy_0|`` of the second iteration, -1 without
+    one); the iterate is left in ``y``, its correction from the predictor in ``d``.
     """
     b = rhs_args[0]
     if not _start_newton(y_pred, y, d, b):
-        return _PREDICTOR_OUT, rate, 0
+        return _PREDICTOR_OUT, rate, 0, -1.0
     factor = 2.0 / (1.0 + c / c_lu)  # the differential correction of a stale c is damped
     dy_norm_old = 0.0
+    first_ratio = -1.0
     for k in range(maxiter):
         rhs(y, f, rhs_args[0], rhs_args[1], rhs_args[2], rhs_args[3], rhs_args[4],
             rhs_args[5], rhs_args[6])
@@ -267,14 +275,16 @@ def _newton_kernel(rhs, rhs_args, lu, y_pred, psi, scale, c, c_lu, rate, newton_
         solve_kernel(*lu, r, dy)
         dy_norm, ok = _apply_correction(y, d, dy, scale, b, factor)
         if not ok:
-            return _ITERATE_OUT, rate, k + 1
+            return _ITERATE_OUT, rate, k + 1, first_ratio
+        if k == 1:
+            first_ratio = dy_norm / dy_norm_old
         outcome, rate = _rate_update(k, rate, dy_norm, dy_norm_old, newton_tol, maxiter)
         if outcome == 0:
-            return _CONVERGED, rate, k + 1
+            return _CONVERGED, rate, k + 1, first_ratio
         if outcome == 2:
-            return _NOT_CONVERGED, rate, k + 1
+            return _NOT_CONVERGED, rate, k + 1, first_ratio
         dy_norm_old = dy_norm
-    return _NOT_CONVERGED, rate, maxiter
+    return _NOT_CONVERGED, rate, maxiter, first_ratio
 
 
 @numba.njit(**_JIT)
@@ -393,14 +403,25 @@ class BDFIntegrator(Integrator):
     newton_tol : float
         Newton iterations stop when the estimated remaining error, in the norm of the local
         error test (weights ``atol + rtol |y|``), is below this (0.1, as CVODE).
+    refactor_jacobian : bool
+        Every factorisation starts from a Jacobian at the step's predictor (default; the
+        Jacobian costs a fraction of the factorisation). False: a refactorisation for a
+        changed ``c`` reuses the current Jacobian.
+    fresh_rate_safety : float
+        The first Newton iterate with a fresh factorisation (Jacobian and ``c`` of the step)
+        is accepted when its correction times ``fresh_rate_safety`` times the contraction
+        rate observed at the last fresh factorisation is below ``newton_tol`` (default 10;
+        the stored rate doubles with every iterate accepted this way). 0: the rate is 1
+        after every factorisation (CVODE), so at least two iterations follow one.
     slow_newton_refresh : int
         After an accepted step whose Newton iteration needed at least this many iterations
         with a Jacobian from an earlier step, the next step starts with a fresh Jacobian and
         factorisation (0: never).
     mixed_precision : bool
         Factorise the Newton matrix in float32 (the residual and the corrections stay float64),
-        falling back to float64 factors where Newton does not converge with them. Only with
-        the block LU.
+        falling back to float64 factors where Newton does not converge with them (default;
+        False: float64 factors throughout). With ``linear_solver="splu"`` it is ignored
+        (SuperLU factorises in float64).
     compiled : bool
         Run the Newton iteration in one compiled kernel (default). False runs the same
         algorithm from Python, one compiled piece at a time (always the case with
@@ -427,8 +448,10 @@ class BDFIntegrator(Integrator):
         linear_solver: str = "block",
         min_step: float = 1e-14,
         newton_tol: float = 0.1,
+        refactor_jacobian: bool = True,
+        fresh_rate_safety: float = FRESH_RATE_SAFETY,
         slow_newton_refresh: int = 3,
-        mixed_precision: bool = False,
+        mixed_precision: bool = True,
         compiled: bool = True,
     ) -> None:
         super().__init__(
@@ -438,8 +461,6 @@ class BDFIntegrator(Integrator):
             raise ValueError(f"max_order = {max_order} is out of range: 1 <= max_order <= {MAX_ORDER}")
         if linear_solver not in ("block", "splu"):
             raise ValueError(f"linear_solver = {linear_solver!r}: choose 'block' or 'splu'")
-        if mixed_precision and linear_solver != "block":
-            raise ValueError("mixed_precision = True needs linear_solver = 'block'")
         self.stats = BDFStats()
         self.max_order = int(max_order)
         self.alpha, self.error_const = _coefficients(_KAPPA_NDF if ndf else np.zeros(MAX_ORDER + 1))
@@ -449,8 +470,12 @@ class BDFIntegrator(Integrator):
         self.linear_solver = linear_solver
         self.min_step = float(min_step)
         self.newton_tol = float(newton_tol)
+        self.refactor_jacobian = bool(refactor_jacobian)
+        self.fresh_rate_safety = float(fresh_rate_safety)
+        if not self.fresh_rate_safety >= 0.0:
+            raise ValueError(f"fresh_rate_safety = {fresh_rate_safety} is out of range: it must be >= 0")
         self.slow_newton_refresh = int(slow_newton_refresh)
-        self.mixed_precision = bool(mixed_precision)
+        self.mixed_precision = bool(mixed_precision) and linear_solver == "block"
         self.compiled = bool(compiled) and linear_solver == "block"
 
         self._mass = disc.mass_diagonal
@@ -482,6 +507,7 @@ class BDFIntegrator(Integrator):
         self.c_lu = np.nan
         self._rate = 1.0
         self._hold64 = 0  # factorisations left in float64 after a fallback
+        self._fresh_rate = 1.0  # Newton contraction rate at the last fresh factorisation
         self._iterations = 0  # Newton iterations of the last attempt
         self._fresh_newton = True  # ... and whether its Jacobian was evaluated in that step
 
@@ -573,15 +599,27 @@ class BDFIntegrator(Integrator):
         diverge or are predicted not to converge in the iterations left are abandoned.
         Returns the outcome; the iterate is in ``self._y_new``, its correction in ``self._d``.
         """
-        args = (self._y_pred, self._psi, self._scale, c, self.c_lu, self._rate, self.newton_tol,
+        # a factorisation of this step's Jacobian at this c: Newton converges about as fast
+        # as at the last such factorisation, so its first iterate can be accepted
+        fresh = self.fresh_rate_safety > 0.0 and self.jac_current and c == self.c_lu
+        rate = min(1.0, self.fresh_rate_safety * self._fresh_rate) if fresh else self._rate
+        args = (self._y_pred, self._psi, self._scale, c, self.c_lu, rate, self.newton_tol,
                 NEWTON_MAXITER, self._y_new, self._d, self._f, self._r, self._dy)
         if self.compiled:
-            outcome, rate, iterations = _newton_kernel(self._residual, self._rhs_args,
-                                                       self._lu_kernel_args, *args)
+            outcome, rate, iterations, first_ratio = _newton_kernel(
+                self._residual, self._rhs_args, self._lu_kernel_args, *args)
         else:
-            outcome, rate, iterations = self._newton_python(*args)
+            outcome, rate, iterations, first_ratio = self._newton_python(*args)
         self.stats.newton_iterations += iterations
         self.stats.rhs_calls += iterations
+        if fresh:
+            if first_ratio >= 0.0:
+                self._fresh_rate = first_ratio
+            elif outcome == _CONVERGED:  # accepted unverified: trust the estimate less
+                self._fresh_rate = min(1.0, FRESH_RATE_GROWTH * self._fresh_rate)
+            # the rate carried into later steps (with an ageing Jacobian) is that of CVODE
+            # after a fresh factorisation: at least 0.3
+            rate = max(0.3, rate)
         self._rate = rate
         self._iterations = iterations
         return outcome
@@ -590,9 +628,10 @@ class BDFIntegrator(Integrator):
         """:func:`_newton_kernel` step by step from Python (the same arithmetic)."""
         b = self._b
         if not _start_newton(y_pred, y, d, b):
-            return _PREDICTOR_OUT, rate, 0
+            return _PREDICTOR_OUT, rate, 0, -1.0
         factor = 2.0 / (1.0 + c / c_lu)
         dy_norm_old = 0.0
+        first_ratio = -1.0
         rhs = self.disc.kernels.rhs
         for k in range(maxiter):
             rhs(y, f, *self._rhs_args)
@@ -600,14 +639,16 @@ class BDFIntegrator(Integrator):
             self.lu.solve(r, out=dy)
             dy_norm, ok = _apply_correction(y, d, dy, scale, b, factor)
             if not ok:
-                return _ITERATE_OUT, rate, k + 1
+                return _ITERATE_OUT, rate, k + 1, first_ratio
+            if k == 1:
+                first_ratio = dy_norm / dy_norm_old
             outcome, rate = _rate_update(k, rate, dy_norm, dy_norm_old, newton_tol, maxiter)
             if outcome == 0:
-                return _CONVERGED, rate, k + 1
+                return _CONVERGED, rate, k + 1, first_ratio
             if outcome == 2:
-                return _NOT_CONVERGED, rate, k + 1
+                return _NOT_CONVERGED, rate, k + 1, first_ratio
             dy_norm_old = dy_norm
-        return _NOT_CONVERGED, rate, maxiter
+        return _NOT_CONVERGED, rate, maxiter, first_ratio
 
     def _solve_step(self, c: float) -> int:
         """Newton for the predicted step with coefficient ``c``, refactorising as needed.
@@ -618,7 +659,7 @@ class BDFIntegrator(Integrator):
         factors. Returns the outcome of the last attempt.
         """
         if self.lu is None or abs(c / self.c_lu - 1.0) > self.refactor_threshold:
-            if not self.jac_current:
+            if not self.jac_current and (self.refactor_jacobian or self.lu is None):
                 self._refresh_jacobian(self._y_pred)
             if not self._factor(c):
                 return _SINGULAR
@@ -720,8 +761,9 @@ class BDFIntegrator(Integrator):
 
         Time, step size, order, the difference array ``D`` (``D[0]`` is the state), the
         Jacobian, the coefficient of its factorisation (NaN: none) and its precision, the
-        float64 hold after a mixed-precision fallback, the Newton convergence rate carried
-        between steps and the work counters (``stats_<counter>``).
+        float64 hold after a mixed-precision fallback, the Newton convergence rates carried
+        between steps (the current one and that of the last fresh factorisation) and the work
+        counters (``stats_<counter>``).
         """
         state: dict[str, Any] = {
             "t": self.t,
@@ -736,6 +778,7 @@ class BDFIntegrator(Integrator):
             "lu_float32": bool(self.lu is not None and self.lu.dtype == np.float32),
             "float64_hold": self._hold64,
             "newton_rate": self._rate,
+            "fresh_rate": self._fresh_rate,
         }
         state.update(self._stats_state())
         return state
@@ -766,5 +809,6 @@ class BDFIntegrator(Integrator):
             integ.c_lu = np.nan
         integ._hold64 = int(state.get("float64_hold", 0))
         integ._rate = float(state["newton_rate"])
+        integ._fresh_rate = float(state.get("fresh_rate", 1.0))
         integ.stats = BDFStats.from_dict({k[6:]: v for k, v in state.items() if k.startswith("stats_")})
         return integ
