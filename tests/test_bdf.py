@@ -104,24 +104,39 @@ def test_mixed_precision_equals_float64_to_the_tolerance(ell, chi, times):
 
 
 def _large_step_problem():
-    """A small stiff run into the coarsening regime: steps of ~1e6, c = h / alpha ~ 1e5."""
+    """A small stiff run into the late coarsening regime: steps of ~1e6, c = h / alpha ~ 1e6."""
     return _problem(ell=2.0, L=50.0, seed=3)
 
 
 def test_badly_conditioned_newton_matrix_falls_back_to_float64():
-    """At c ~ 1e5 the Newton matrix is too ill-conditioned for float32 factors: the
+    """At c ~ 1e6 the Newton matrix is too ill-conditioned for float32 factors: the
     integrator refactorises in float64 (counted), holds float64 for a while and stays accurate."""
     disc, y0 = _large_step_problem()
     mixed = BDFIntegrator(disc, 0.0, y0, mixed_precision=True)
     mixed.advance(1e4)
     assert mixed.stats.float64_fallbacks == 0 and mixed.lu_dtype == np.float32
-    ym = mixed.advance(1e7)
-    assert mixed.h > 1e5
+    ym = mixed.advance(3e7)
+    assert mixed.h > 1e6
     assert mixed.stats.float64_fallbacks >= 1
     plain = BDFIntegrator(disc, 0.0, y0, mixed_precision=False)
-    yp = plain.advance(1e7)
+    yp = plain.advance(3e7)
     assert plain.stats.float64_fallbacks == 0
-    assert np.max(np.abs(ym - yp)[:: disc.n_fields]) < 1e-5
+    b = disc.n_fields
+    assert np.max(np.abs(ym - yp)[::b]) < 1e-5
+    assert abs(disc.total_mass(ym[::b]) - disc.total_mass(y0[::b])) < 1e-12 * disc.total_mass(y0[::b])
+
+
+def test_mixed_precision_conserves_the_network_volume_to_round_off():
+    """Float32 solves miss the volume identity of the Newton matrix by their rounding error;
+    the integrator restores it after each solve, so the volume stays conserved to round-off."""
+    disc, y0 = _problem(ell=2.0)
+    b = disc.n_fields
+    mass0 = disc.total_mass(y0[::b])
+    integ = BDFIntegrator(disc, 0.0, y0, mixed_precision=True)
+    for t in (10.0, 100.0, 1e3, 1e4):
+        y = integ.advance(t)
+        assert abs(disc.total_mass(y[::b]) - mass0) <= 1e-13 * mass0
+    assert integ.stats.float64_fallbacks == 0
 
 
 def test_newton_failure_with_float32_factors_falls_back(monkeypatch):

@@ -213,6 +213,26 @@ def _apply_correction(y, d, dy, scale, b, factor):
 
 
 @numba.njit(**_JIT)
+def _conserve(r, dy, b):
+    """Restore ``sum(dy_phi) = sum(r_phi)`` after a solve with float32 factors.
+
+    The phi rows of the Newton matrix sum to the mass row (the residual is in conservative
+    form, so every column of the phi rows of ``J`` sums to zero), hence an exact solve
+    satisfies this identity and the Newton corrections conserve the network volume to
+    round-off. A float32 solve misses it by about its rounding error; a constant shift of the
+    phi rows, of that size, restores it.
+    """
+    acc = 0.0
+    count = 0
+    for j in range(0, r.size, b):
+        acc += r[j] - dy[j]
+        count += 1
+    shift = acc / count
+    for j in range(0, r.size, b):
+        dy[j] += shift
+
+
+@numba.njit(**_JIT)
 def _start_newton(y_pred, y, d, b):
     """y = y_pred, d = 0; True when the predicted phi lies in (0, 1)."""
     ok = True
@@ -252,13 +272,14 @@ def _rate_update(k, rate, dy_norm, dy_norm_old, newton_tol, maxiter):
 
 
 @numba.njit(**_JIT)
-def _newton_kernel(rhs, rhs_args, lu, y_pred, psi, scale, c, c_lu, rate, newton_tol, maxiter,
-                   y, d, f, r, dy):
+def _newton_kernel(rhs, rhs_args, lu, conserve, y_pred, psi, scale, c, c_lu, rate, newton_tol,
+                   maxiter, y, d, f, r, dy):
     """Modified Newton for ``M (psi + d) = c f(y_pred + d)``, everything compiled.
 
     ``rhs`` is the discretisation's compiled residual (a first-class function, called as
     ``rhs(y, out, *rhs_args)``), ``lu`` the arguments of :func:`gelphase.linalg.solve_kernel`
-    for the current factorisation. Returns ``(outcome, rate, iterations, first_ratio)``
+    for the current factorisation (``conserve``: restore the volume identity after each solve,
+    see :func:`_conserve`; for float32 factors). Returns ``(outcome, rate, iterations, first_ratio)``
     (``first_ratio``: the contraction ``|dy_1| / |dy_0|`` of the second iteration, -1 without
     one); the iterate is left in ``y``, its correction from the predictor in ``d``.
     """
@@ -273,6 +294,8 @@ def _newton_kernel(rhs, rhs_args, lu, y_pred, psi, scale, c, c_lu, rate, newton_
             rhs_args[5], rhs_args[6])
         _newton_residual(f, psi, d, b, c, c_lu, r)
         solve_kernel(*lu, r, dy)
+        if conserve:
+            _conserve(r, dy, b)
         dy_norm, ok = _apply_correction(y, d, dy, scale, b, factor)
         if not ok:
             return _ITERATE_OUT, rate, k + 1, first_ratio
@@ -607,7 +630,8 @@ class BDFIntegrator(Integrator):
                 NEWTON_MAXITER, self._y_new, self._d, self._f, self._r, self._dy)
         if self.compiled:
             outcome, rate, iterations, first_ratio = _newton_kernel(
-                self._residual, self._rhs_args, self._lu_kernel_args, *args)
+                self._residual, self._rhs_args, self._lu_kernel_args, self.lu.dtype == np.float32,
+                *args)
         else:
             outcome, rate, iterations, first_ratio = self._newton_python(*args)
         self.stats.newton_iterations += iterations
@@ -637,6 +661,8 @@ class BDFIntegrator(Integrator):
             rhs(y, f, *self._rhs_args)
             _newton_residual(f, psi, d, b, c, c_lu, r)
             self.lu.solve(r, out=dy)
+            if self.lu.dtype == np.float32:
+                _conserve(r, dy, b)
             dy_norm, ok = _apply_correction(y, d, dy, scale, b, factor)
             if not ok:
                 return _ITERATE_OUT, rate, k + 1, first_ratio
