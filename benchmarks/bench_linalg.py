@@ -30,6 +30,13 @@ Matrices (``--matrix``):
     python benchmarks/bench_linalg.py                           # model matrix, n = 1e3..4e4
     python benchmarks/bench_linalg.py --matrix random --n 40000
     python benchmarks/bench_linalg.py --cases                   # all matrices at n = 4e4
+    python benchmarks/bench_linalg.py --precision               # float32 against float64 factors
+
+``--precision`` times ``refactor`` and one solve with float64 and with float32 factors
+(``dtype=np.float32``; the solve takes and returns float64) on the model matrix, in one process
+and interleaved, and reports the backward error of the float32 solve, its distance from the
+float64 solution, and the refinement steps ``x += solve(r - A x)`` (the residual in float64, as
+in the integrator's Newton iteration) until the backward error is that of float64.
 """
 
 from __future__ import annotations
@@ -246,6 +253,47 @@ def cases_table(n: int, repeats: int, splu_repeats: int) -> None:
         )
 
 
+def precision_table(ns, c: float, repeats: int) -> None:
+    print(header())
+    print(f"# matrix = model, c = {c:g}, b = {B}, p = {P}; times in ms, best of {repeats} rounds x 3 "
+          "calls, interleaved; f64 = float64 factors, f32 = float32 factors (float64 solve vectors)")
+    cols = ("n", "N", "ref f64", "ref f32", "ratio", "sol f64", "sol f32", "ratio", "MB f64",
+            "MB f32", "res f32", "dx f32", "refine")
+    print(("{:>7}" + "{:>9}" * (len(cols) - 1)).format(*cols), flush=True)
+    rows = []
+    for n in ns:
+        blocks = model_blocks(n, c)
+        rhs = np.random.default_rng(1).standard_normal(n * B)
+        lus = {dt: gl.CyclicBlockBandedLU(blocks, dtype=dt) for dt in ("float64", "float32")}
+        rows.append((n, blocks, rhs, lus))
+    best: dict[tuple, float] = {}
+    for _ in range(repeats):
+        for n, blocks, rhs, lus in rows:
+            for dt, lu in lus.items():
+                for what, fn in (("refactor", lambda: lu.refactor(blocks)), ("solve", lambda: lu.solve(rhs))):
+                    key = (n, dt, what)
+                    best[key] = min(best.get(key, np.inf), timed(fn))
+    for n, blocks, rhs, lus in rows:
+        A = gl.to_sparse(blocks)
+        x64 = lus["float64"].solve(rhs)
+        x = lus["float32"].solve(rhs)
+        res32 = residual(A, x, rhs)
+        dx = np.abs(x - x64).max() / np.abs(x64).max()
+        target = max(2.0 * residual(A, x64, rhs), 1e-15)
+        steps = 0
+        while residual(A, x, rhs) > target and steps < 20:
+            x += lus["float32"].solve(rhs - A @ x)
+            steps += 1
+        b = {k: 1e3 * v for k, v in best.items() if k[0] == n}
+        print(("{:>7d}{:>9d}" + "{:>9.2f}{:>9.2f}{:>9.2f}" * 2 + "{:>9.1f}{:>9.1f}{:>9.1e}{:>9.1e}{:>9d}").format(
+            n, n * B, b[(n, "float64", "refactor")], b[(n, "float32", "refactor")],
+            b[(n, "float64", "refactor")] / b[(n, "float32", "refactor")],
+            b[(n, "float64", "solve")], b[(n, "float32", "solve")],
+            b[(n, "float64", "solve")] / b[(n, "float32", "solve")],
+            lus["float64"].nbytes / 1e6, lus["float32"].nbytes / 1e6, res32, dx, steps,
+        ))
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--matrix", choices=tuple(MATRICES), default="model")
@@ -254,8 +302,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--repeats", type=int, default=7, help="rounds over all cases")
     ap.add_argument("--splu-repeats", type=int, default=5, help="repeats of the (slow) splu factorisation")
     ap.add_argument("--cases", action="store_true", help="all matrices and several c at one n")
+    ap.add_argument("--precision", action="store_true", help="float32 against float64 factors")
     args = ap.parse_args(argv)
-    if args.cases:
+    if args.precision:
+        precision_table(args.n, args.c, args.repeats)
+    elif args.cases:
         cases_table(max(args.n), args.repeats, args.splu_repeats)
     else:
         scaling_table(args.matrix, args.n, args.c, args.repeats, args.splu_repeats)
