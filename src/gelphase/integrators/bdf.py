@@ -23,8 +23,10 @@ What makes it fast on the gel problem:
   level of the approximations it makes anyway (stale Jacobian, stale ``c``). When Newton
   fails to converge with a fresh Jacobian and float32 factors (or the float32 elimination
   meets a pivot it cannot resolve) the same matrix is refactorised in float64 and the
-  attempt repeated; the next ``FLOAT64_HOLD`` factorisations stay in float64
-  (:attr:`BDFStats.float64_fallbacks` counts these events);
+  attempt repeated; when that helps, the next ``FLOAT64_HOLD`` factorisations stay in
+  float64 (:attr:`BDFStats.float64_fallbacks` counts these events). After each float32 solve
+  the volume identity of the Newton matrix is restored (:func:`_conserve`), so the network
+  volume stays conserved to round-off;
 * the predictor, the Newton iteration (with the compiled residual of the discretisation
   called through a function pointer) and the error estimate of a step attempt run in one
   compiled kernel, the bookkeeping of an accepted step (differences, order and step-size
@@ -682,16 +684,21 @@ class BDFIntegrator(Integrator):
         Refactorises (with a Jacobian at the predictor) when ``c`` has moved too far from
         the factorised one; when Newton fails with an older Jacobian, retries with a fresh
         one; when it fails with a fresh Jacobian and float32 factors, retries with float64
-        factors. Returns the outcome of the last attempt.
+        factors (kept for the next ``FLOAT64_HOLD`` factorisations if they converge: the
+        failure was one of precision). Returns the outcome of the last attempt.
         """
         if self.lu is None or abs(c / self.c_lu - 1.0) > self.refactor_threshold:
             if not self.jac_current and (self.refactor_jacobian or self.lu is None):
                 self._refresh_jacobian(self._y_pred)
             if not self._factor(c):
                 return _SINGULAR
+        fallback = False
         while True:
             self._fresh_newton = self.jac_current
             outcome = self._newton(c)
+            if fallback:
+                # float64 factors helped where float32 ones did not: keep them for a while
+                self._hold64 = FLOAT64_HOLD if outcome == _CONVERGED else 0
             if outcome in (_CONVERGED, _PREDICTOR_OUT):
                 return outcome  # (a fresh Jacobian cannot help a predictor outside 0 < phi < 1)
             if not self.jac_current:
@@ -700,7 +707,7 @@ class BDFIntegrator(Integrator):
                     return _SINGULAR
             elif self.lu.dtype == np.float32:
                 self.stats.float64_fallbacks += 1
-                self._hold64 = FLOAT64_HOLD
+                fallback = True
                 if not self._factor(c, float32=False):
                     return _SINGULAR
             else:
