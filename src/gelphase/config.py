@@ -28,6 +28,11 @@ A run file has the tables ``[parameters]`` (the fields of :class:`~gelphase.Para
     rtol = 1e-6
     atol = 1e-8
     checkpoint_interval = 60.0
+    fast_forward = false   # true: fast-forward arrested runs (gelphase.fastforward); or a table:
+
+    [solver.fast_forward]  # options of the fast-forward (any of them; the others default)
+    window = 1.0
+    rate_tol = 1e-9
 
 Every key is checked before any work: unknown keys and bad values raise
 :class:`~gelphase.ParameterError` naming the key, the value and what is allowed.
@@ -40,7 +45,7 @@ import tomllib
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, ValidationError, field_validator
 from pydantic_core import PydanticCustomError
 
 from .parameters import ParameterError, Parameters
@@ -83,6 +88,18 @@ class SolverConfig(_Strict):
     atol: float = Field(1e-8, gt=0, lt=1)
     checkpoint_interval: float = Field(60.0, ge=0, allow_inf_nan=False)
     options: dict[str, Any] = Field(default_factory=dict)
+    fast_forward: StrictBool | dict[str, Any] = False
+
+    @field_validator("fast_forward", mode="before")
+    @classmethod
+    def _fast_forward(cls, v: Any) -> Any:
+        from .fastforward import FastForward
+
+        try:
+            FastForward.from_value(v)
+        except ParameterError as exc:
+            raise PydanticCustomError("fast_forward", "{message}", {"message": str(exc)}) from None
+        return v
 
     @field_validator("name")
     @classmethod
@@ -140,6 +157,7 @@ class RunConfig(_Strict):
             atol=self.solver.atol,
             checkpoint_interval=self.solver.checkpoint_interval,
             solver_options=self.solver.options,
+            fast_forward=self.solver.fast_forward,
         )
 
 
@@ -155,6 +173,8 @@ def _format_errors(exc: ValidationError, source: str) -> str:
             lines.append(f"missing key {loc!r}")
         elif err["type"] == "value_error" and isinstance(err.get("ctx", {}).get("error"), ParameterError):
             lines.append(f"[parameters] {err['ctx']['error']}")
+        elif err["type"] == "fast_forward":
+            lines.append(f"[solver] {err['msg']}")
         else:
             lines.append(f"{loc} = {err.get('input')!r}: {err['msg'].lower()}")
     return f"{source}: " + "; ".join(lines)

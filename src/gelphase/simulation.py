@@ -9,11 +9,15 @@ statistics, step size, steps) and any user observers. Output is streamed to disk
 produced (:mod:`gelphase.io`) and a checkpoint (the output index reached and the
 integrator's own checkpoint state) is written at intervals, so a run killed at any moment
 resumes (:meth:`Simulation.resume`) and yields the same output as an uninterrupted run.
+With ``fast_forward`` on, a run whose pattern has stopped changing is checked for a nearby
+linearly stable steady state (:mod:`gelphase.fastforward`); once one is certified, the
+remaining output times hold that state instead of being integrated.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
+import json
 import math
 import os
 import tempfile
@@ -28,6 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import __version__, analysis
 from .discretisation import Discretisation
+from .fastforward import FastForward, RunTracker
 from .grid import PeriodicGrid
 from .integrators import IntegrationError, Integrator, get_integrator
 from .io import RunDirectory, assemble, open_run
@@ -147,6 +152,14 @@ class Simulation:
     observers : sequence of Observer, optional
         User observers (:class:`gelphase.observers.Observer`), evaluated at the output times
         after the built-in diagnostics and stored with them (see :mod:`gelphase.observers`).
+    fast_forward : bool, dict or FastForward
+        Fast-forward an arrested run (:mod:`gelphase.fastforward`): when the droplet count and
+        the free energy have stopped changing, compute the steady state the run relaxes to and
+        its growth rates; if it lies within the tolerance (error norm of ``rtol``, ``atol``) of
+        the current state and nothing grows, fill the remaining output times with it. ``True``
+        uses the default options, a dict sets some (``window``, ``energy_tol``, ``state_tol``,
+        ``rate_tol``, ``retry``, ``method``, ``max_newton``; see
+        :class:`~gelphase.fastforward.FastForward`). Default False.
     """
 
     def __init__(
@@ -170,10 +183,13 @@ class Simulation:
         progress: bool | None = None,
         threshold: float | None = None,
         observers: Sequence[Observer] | None = None,
+        fast_forward: bool | dict[str, Any] | FastForward | None = False,
     ) -> None:
         if not isinstance(params, Parameters):
             raise ParameterError(f"params = {params!r} is not a gelphase.Parameters object")
         self.observers = validate_observers(observers)
+        self.fast_forward = FastForward.from_value(fast_forward)
+        self._tracker: RunTracker | None = None
         self.params = params
         self.grid = PeriodicGrid(L, dx)
         self.times = self._validate_times(times, t_end)
@@ -296,6 +312,8 @@ class Simulation:
         }
         if self.observers:
             config["observers"] = ObserverSet(self.observers).describe()
+        if self.fast_forward is not None:
+            config["fast_forward"] = self.fast_forward.to_dict()
         return config
 
     @classmethod
@@ -323,6 +341,7 @@ class Simulation:
             progress=progress,
             threshold=config["threshold"],
             observers=observers,
+            fast_forward=config.get("fast_forward", False),
         )
 
     @classmethod
@@ -367,6 +386,10 @@ class Simulation:
         }
         attrs.update({k: _attr_value(v) for k, v in self.params.to_dict().items()})
         attrs.update({f"stats_{k}": v for k, v in stats.items()})
+        if self.fast_forward is not None:
+            attrs["fast_forward_options"] = json.dumps(self.fast_forward.to_dict(), sort_keys=True)
+            if self._tracker is not None:
+                attrs.update(self._tracker.attrs())
         return attrs
 
     def _integrator_options(self) -> dict[str, Any]:
@@ -380,7 +403,20 @@ class Simulation:
         state: dict[str, Any] = {"next_index": np.int64(next_index), "integrator": np.str_(integ.name)}
         for key, value in integ.checkpoint_state().items():
             state[f"integrator_{key}"] = np.asarray(value)
+        if self._tracker is not None:
+            for key, value in self._tracker.checkpoint_state().items():
+                state[f"fast_forward_{key}"] = np.asarray(value)
         run.write_checkpoint(state)
+
+    def _make_tracker(self, checkpoint: Mapping[str, Any] | None) -> RunTracker | None:
+        if self.fast_forward is None:
+            return None
+        tracker = RunTracker(self.fast_forward, rtol=self.rtol, atol=self.atol,
+                             threshold=self.threshold)
+        if checkpoint is not None:
+            tracker.restore({k[13:]: v for k, v in checkpoint.items()
+                             if k.startswith("fast_forward_")})
+        return tracker
 
     def _restore(self, checkpoint: Mapping[str, Any]) -> Integrator:
         name = str(checkpoint["integrator"]) if "integrator" in checkpoint else None
@@ -423,6 +459,10 @@ class Simulation:
         At every output time the observers due there (built-in diagnostics, user observers,
         progress bar) see an :class:`~gelphase.observers.ObservedState`; their values and the
         fields are written as one record, and at intervals the integrator is checkpointed.
+        With ``fast_forward``, a check (:func:`gelphase.fastforward.certify`) follows the
+        record when the pattern has stopped changing; once it certifies a steady state, the
+        remaining output times see that state (step size NaN, the work counters of the last
+        integrated time) and a checkpoint holding it is written at once.
 
         Raises
         ------
@@ -456,19 +496,30 @@ class Simulation:
                 if obs.name in record:
                     observers.expect_shape(obs.name, record[obs.name].shape)
 
+        tracker = self._tracker = self._make_tracker(checkpoint)
         last_checkpoint = _time.perf_counter()
         observers.start(self.times, start)
         try:
             for k in range(start, self.times.size):
                 t = float(self.times[k])
-                y = integ.y.copy() if t == 0.0 else integ.advance(t)
+                if tracker is not None and tracker.done:  # fast-forwarded: the steady state
+                    y, h = tracker.y, math.nan
+                else:
+                    y = integ.y.copy() if t == 0.0 else integ.advance(t)
+                    h = integ.step_size
                 state = ObservedState(t, k, y, self.disc, threshold=self.threshold,
-                                      step_size=integ.step_size, stats=integ.stats)
+                                      step_size=h, stats=integ.stats)
                 values = observers.observe(state)
                 fields = {"phi": state.phi, "sigma": state.sigma} if self.field_mask[k] else None
                 run.write_row(k, t, fields, values)
+                certified = False
+                if tracker is not None and not tracker.done:
+                    tracker.record(t, values["droplet_count"], values["free_energy"])
+                    if k < self.times.size - 1 and tracker.due():
+                        certified = tracker.check(self.disc, y).certified
                 now = _time.perf_counter()
-                if k == self.times.size - 1 or now - last_checkpoint >= self.checkpoint_interval:
+                if (certified or k == self.times.size - 1
+                        or now - last_checkpoint >= self.checkpoint_interval):
                     self._checkpoint(run, k + 1, integ)
                     last_checkpoint = now
         except IntegrationError as exc:

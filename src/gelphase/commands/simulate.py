@@ -54,6 +54,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     g.add_argument("--rtol", type=float)
     g.add_argument("--atol", type=float)
     g.add_argument("--checkpoint-interval", dest="checkpoint_interval", type=float)
+    g.add_argument("--fast-forward", dest="fast_forward", action=argparse.BooleanOptionalAction,
+                   default=None,
+                   help="fill the output after a certified arrest with its steady state "
+                        "([solver] fast_forward; a table of options in the run file is kept)")
     return p
 
 
@@ -78,6 +82,10 @@ def run(args: argparse.Namespace) -> int:
             cfg = parse_run_config({}, overrides, source="command line")
         else:
             cfg = load_run_config(args.config, overrides)
+        if args.fast_forward is not None:  # on: the run file's options, if it has any
+            current = cfg.solver.fast_forward
+            value = (current if isinstance(current, dict) else True) if args.fast_forward else False
+            cfg = cfg.model_copy(update={"solver": cfg.solver.model_copy(update={"fast_forward": value})})
         sim = Simulation(cfg.params, output=args.output, progress=progress, **cfg.simulation_kwargs())
         try:
             ds = sim.run()
