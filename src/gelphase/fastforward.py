@@ -23,7 +23,7 @@ with ``tau`` the discrete translation of the current state's ``phi`` (its centre
 on the phi rows) and multipliers ``a``, ``b`` that vanish at a steady state (``a`` by
 conservation, ``b`` when the grid does not pin the pattern). The Newton matrix is solved by
 block elimination with the compiled cyclic block-banded LU (:mod:`gelphase.linalg`) of the
-regularised core ``J - eps M`` (``eps`` ten orders of magnitude below the Jacobian's entries;
+regularised core ``J - eps M`` (``eps`` 14 orders of magnitude below the Jacobian's entries;
 ``l^T (J - eps M) = -eps l^T`` keeps the mass direction in the border): no dense border enters
 the factorisation, so a Newton step costs one block factorisation and three solves, linear in
 ``N``. If the grid pins the pattern (``b`` stays finite), the translation border is dropped and
@@ -242,14 +242,16 @@ class _Bordered:
         self.tau = np.zeros(self.n)
         self.tau[:: self.b] = _translation(self.phi0)
         self.translation = translation and bool(np.any(self.tau))
-        self.mass0 = float(np.sum(self.phi0))
 
     def step(self, y: NDArray, f: NDArray) -> tuple[NDArray, tuple[float, float], Any]:
         """The bordered Newton step at ``y`` (with ``f = rhs(y)``) and the factorisation."""
         b = self.b
         blocks = self.disc.jacobian(y)
-        # regularised core J - eps M, eps ten orders below the largest phi-row entry
-        eps = 1e-10 * float(np.max(np.abs(blocks[:, :, 0, :])))
+        self.scale = float(np.max(np.abs(blocks[:, :, 0, :])))  # size of the phi-row terms
+        # regularised core J - eps M, eps fourteen orders below the largest phi-row entry: the
+        # step is Newton's for every mode slower than that (the block elimination absorbs the
+        # near-singular mass direction)
+        eps = 1e-14 * self.scale
         blocks[:, 2, 0, 0] -= eps
         lu = CyclicBlockBandedLU(blocks, pivot_tol=0.0)
         cols = [self.ell, self.tau] if self.translation else [self.ell]
@@ -302,8 +304,8 @@ def nearest_steady_state(
     maxiter : int
         Newton iterations.
     distance_limit : float
-        Stop early (not converged) once an iterate is farther than this from ``y`` in the error
-        norm: the steady state, if any, is not within that distance.
+        Stop early (not converged) once a Newton step or an iterate reaches farther than this
+        from ``y`` in the error norm: the steady state, if any, is not within that distance.
     translation : bool, optional
         Fix the translation of ``phi`` (phase condition); default: if ``phi`` is not uniform.
 
@@ -317,8 +319,7 @@ def nearest_steady_state(
     if translation is None:
         translation = bool(np.ptp(phi0) > 1e-6)
     system = _Bordered(disc, y0, translation)
-    # size of the terms of the phi rows: the scale of "round-off" in the residual
-    scale = float(np.max(np.abs(disc.jacobian(y0)[:, :, 0, :]) * 1.0))
+    scale = math.nan  # size of the terms of the phi rows (round-off scale of the residual)
     z = y0.copy()
     f = disc.rhs(z)
     mult: tuple[float, float] = (0.0, 0.0)
@@ -332,10 +333,16 @@ def nearest_steady_state(
         except (SingularMatrixError, np.linalg.LinAlgError, ValueError) as exc:
             reason = f"singular Newton matrix ({exc})"
             break
+        if it == 1:
+            scale = system.scale
         if not np.all(np.isfinite(dy)):
             reason = "non-finite Newton step"
             break
         step_phi = float(np.max(np.abs(dy[::b])))
+        reach = error_norm(z[::b] + dy[::b] - phi0, phi0, rtol, atol)
+        if reach > distance_limit:  # the (undamped) Newton step leaves the ball: stop here
+            reason = f"the Newton step reaches {reach:.3g} from the state (limit {distance_limit:.3g})"
+            break
         # damping: keep 0 < phi < 1 and the law's admissible set, natural monotonicity test
         lam = 1.0
         phi, dphi = z[::b], dy[::b]
@@ -379,6 +386,7 @@ def nearest_steady_state(
                 # the bordered system is solved, but phi_t = -b tau: the grid pins the pattern,
                 # so continue with the mass border alone (to the nearest discrete steady state)
                 system = _Bordered(disc, y0, False)
+                system.scale = scale
     residual = float(np.max(np.abs(f[::b])))
     if converged:
         converged = residual <= tol * scale

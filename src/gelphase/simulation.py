@@ -550,7 +550,7 @@ def simulate(params: Parameters, *, L: float, dx: float = 0.5, t_end: float | No
     energy, the total mass and droplet statistics per output time, and the parameters,
     seed, package version and solver statistics as attributes. Further keyword options are
     those of :class:`Simulation` (``output``, ``field_times``, ``solver_options``,
-    ``checkpoint_interval``, ``progress``, ``threshold``, ``observers``).
+    ``checkpoint_interval``, ``progress``, ``threshold``, ``observers``, ``fast_forward``).
 
     Examples
     --------
