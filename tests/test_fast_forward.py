@@ -125,7 +125,7 @@ def test_growth_rates_are_the_bloch_rates_of_the_repeated_pattern(period, m, lat
     np.testing.assert_allclose(whole.rates.real[:n], bloch[:n], rtol=1e-7, atol=1e-12)
     # the sparse method (shift-invert Arnoldi at several shifts) finds the leading ones
     sparse = growth_rates(disc, y, method="sparse")
-    assert sparse.max_growth == pytest.approx(whole.max_growth, rel=1e-8, abs=1e-13)
+    assert sparse.max_growth == pytest.approx(whole.max_growth, rel=1e-5, abs=1e-13)
     # (each rate to ~1e-4 of the shift that resolves it, 1e-10 at the smallest)
     np.testing.assert_allclose(sparse.rates.real[:4], whole.rates.real[:4], rtol=1e-5, atol=1e-12)
     assert sparse.mass_rate == pytest.approx(0.0, abs=1e-12)

@@ -42,10 +42,11 @@ the continuum and reported separately.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -181,6 +182,61 @@ class FastForward:
 
 
 # =========================================================================== helpers
+_BLAS_THREAD_FUNCTIONS = (
+    ("openblas_get_num_threads", "openblas_set_num_threads"),
+    ("scipy_openblas_get_num_threads", "scipy_openblas_set_num_threads"),
+    ("scipy_openblas_get_num_threads64_", "scipy_openblas_set_num_threads64_"),
+    ("openblas_get_num_threads64_", "openblas_set_num_threads64_"),
+)
+
+
+def _openblas_controls() -> list[tuple[Any, Any]]:
+    """(get, set) thread functions of every OpenBLAS loaded in this process (Linux; else none)."""
+    import ctypes
+
+    controls = []
+    try:
+        with open("/proc/self/maps") as fh:
+            paths = sorted({line.split()[-1] for line in fh if "openblas" in line.lower()
+                            and line.split()[-1].startswith("/")})
+    except OSError:
+        return controls
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for get_name, set_name in _BLAS_THREAD_FUNCTIONS:
+            get, set_ = getattr(lib, get_name, None), getattr(lib, set_name, None)
+            if get is not None and set_ is not None:
+                get.restype = ctypes.c_int
+                controls.append((get, set_))
+                break
+    return controls
+
+
+@contextlib.contextmanager
+def _single_threaded_blas():
+    """Run the enclosed code with OpenBLAS on one thread (restored afterwards).
+
+    The Arnoldi iteration and the small dense products of a check call BLAS on vectors of
+    length N many times; on a machine whose cores are busy (a sweep, other runs) OpenBLAS's
+    thread pool made them six times slower (N = 40,000: 37 s against 6 s).
+    """
+    try:
+        controls = _openblas_controls()
+        before = [get() for get, _ in controls]
+        for _, set_ in controls:
+            set_(1)
+    except Exception:  # noqa: BLE001 - no control over BLAS threads: run as is
+        controls, before = [], []
+    try:
+        yield
+    finally:
+        for (_, set_), n in zip(controls, before):
+            set_(int(n))
+
+
 def error_norm(dphi: NDArray, phi: NDArray, rtol: float, atol: float) -> float:
     """RMS over the grid of ``dphi / (atol + rtol |phi|)``: the norm of the integrator's error
     test (:mod:`gelphase.integrators.bdf`)."""
@@ -474,9 +530,13 @@ def _neutral(values: NDArray, vectors: NDArray, phi: NDArray) -> tuple[int | Non
 def _sparse_pairs(disc: Discretisation, y: NDArray, sigma: float, k: int,
                   tol: float) -> tuple[NDArray, NDArray]:
     """Eigenpairs of ``J v = s M v`` nearest ``sigma`` (shift-invert Arnoldi, block LU); the
-    values are accurate to about ``tol |s - sigma|``."""
+    values are accurate to about ``tol |s - sigma|``, the vectors are their phi parts.
+
+    The nonzero eigenvalues ``theta = 1 / (s - sigma)`` of ``(J - sigma M)^{-1} M`` are those of
+    its phi block ``P (J - sigma M)^{-1} P^T`` (``M = P^T P``), with the phi parts of the
+    eigenvectors as eigenvectors: Arnoldi works with vectors of length N, not N b.
+    """
     blocks = disc.jacobian(y)
-    mass = disc.mass_diagonal
     b = disc.n_fields
     for _ in range(4):
         shifted = blocks.copy()
@@ -488,10 +548,16 @@ def _sparse_pairs(disc: Discretisation, y: NDArray, sigma: float, k: int,
             sigma *= 1.37
     else:  # pragma: no cover - four eigenvalues in a row
         raise np.linalg.LinAlgError(f"J - sigma M is singular at every shift near {sigma:g}")
-    n = disc.size
-    op = spla.LinearOperator((n, n), matvec=lambda v: lu.solve(mass * np.real(v)), dtype=float)
-    # deterministic start vector in the range of the operator (no infinite eigenvalues)
-    v0 = lu.solve(mass * np.cos(0.7 * np.arange(n) + 0.3))
+    n = disc.grid.N
+    work = np.zeros(disc.size)
+
+    def apply(v: NDArray) -> NDArray:
+        work[::b] = np.real(v)
+        return lu.solve(work)[::b]
+
+    op = spla.LinearOperator((n, n), matvec=apply, dtype=float)
+    # deterministic start vector in the range of the operator
+    v0 = apply(np.cos(0.7 * np.arange(n) + 0.3))
     k = min(k, n - 2)
     ncv = min(n - 1, 4 * k + 1)
     try:
@@ -500,17 +566,18 @@ def _sparse_pairs(disc: Discretisation, y: NDArray, sigma: float, k: int,
     except spla.ArpackNoConvergence as exc:  # keep the pairs that converged
         theta, vecs = exc.eigenvalues, exc.eigenvectors
     keep = np.abs(theta) > 0
-    return sigma + 1.0 / theta[keep], vecs[::b, keep]
+    return sigma + 1.0 / theta[keep], vecs[:, keep]
 
 
 def _distinct(values: NDArray, vectors: NDArray, rate_tol: float) -> tuple[NDArray, NDArray]:
     """One copy of each eigenpair found at several shifts: a pair whose value is close to kept
-    ones and whose vector lies in their span (degenerate pairs included) is dropped."""
+    ones and whose vector lies in their span (degenerate pairs included) is dropped (the pairs
+    come most accurate first, so the copy kept is the most accurate one)."""
     unit = vectors / (np.linalg.norm(vectors, axis=0) + 1e-300)
     keep: list[int] = []
     for i in range(values.size):
         near = [j for j in keep
-                if abs(values[i] - values[j]) <= 1e-6 * abs(values[j]) + 1e-3 * rate_tol + 1e-12]
+                if abs(values[i] - values[j]) <= 1e-4 * abs(values[j]) + 1e-3 * rate_tol + 1e-12]
         if near:
             basis = np.linalg.qr(unit[:, near])[0]
             rest = unit[:, i] - basis @ (basis.conj().T @ unit[:, i])
@@ -550,6 +617,12 @@ def growth_rates(
     -------
     Spectrum
     """
+    with _single_threaded_blas():
+        return _growth_rates(disc, y, n_modes=n_modes, method=method, rate_tol=rate_tol)
+
+
+def _growth_rates(disc: Discretisation, y: NDArray, *, n_modes: int, method: str,
+                  rate_tol: float) -> Spectrum:
     y = np.asarray(y, dtype=float)
     b = disc.n_fields
     phi = y[::b]
@@ -569,7 +642,9 @@ def growth_rates(
         found = []
         for j, sigma in enumerate(shifts):
             last = j == len(shifts) - 1
-            v, x = _sparse_pairs(disc, y, sigma, n_modes + 2, 1e-10 if last else 1e-4)
+            # above the rate tolerance only whether something grows matters: few modes
+            k = n_modes + 2 if j >= len(shifts) - 3 else 4
+            v, x = _sparse_pairs(disc, y, sigma, k, 1e-10 if last else 1e-4)
             resolved = np.ones(v.size, bool) if last else np.abs(v) >= 0.01 * sigma
             found.append((v[resolved], x[:, resolved]))
         # the neutral modes, from the smallest shift (they are nearest to it), and every pair
@@ -579,7 +654,7 @@ def growth_rates(
         neutral = [i for i in (i_mass, i_trans) if i is not None]
         basis = np.linalg.qr(x_last[:, neutral])[0] if neutral else np.zeros((phi.size, 0))
         values_l, vectors_l = [], []
-        for v, x in found:
+        for v, x in reversed(found):  # the most accurate first
             inside = np.linalg.norm(x - basis @ (basis.conj().T @ x), axis=0) <= (
                 0.1 * np.linalg.norm(x, axis=0))
             values_l.append(v[~inside])
@@ -646,6 +721,12 @@ def certify(
     3. Its growth rates (:func:`growth_rates`): every rate but the mass mode's must be at most
        ``options.rate_tol`` (the translation mode's too: a pattern the grid repels drifts).
     """
+    with _single_threaded_blas():
+        return _certify(disc, y, options, rtol=rtol, atol=atol, threshold=threshold)
+
+
+def _certify(disc: Discretisation, y: NDArray, options: FastForward, *, rtol: float,
+             atol: float, threshold: float) -> Certificate:
     start = time.perf_counter()
 
     def done(ok: bool, reason: str, steady=None, spectrum=None) -> Certificate:
