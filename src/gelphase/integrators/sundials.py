@@ -46,7 +46,7 @@ Counters
 --------
 scikit-sundae exposes only the residual and Jacobian counts of IDA. Where the IDA memory of
 scikit-sundae's solver can be reached (scikit-sundae 1.2 on CPython/Linux, see
-:mod:`gelphase.integrators._sundae_internals`, which holds every access to scikit-sundae and
+``gelphase.integrators._sundae_internals``, which holds every access to scikit-sundae and
 SUNDIALS beyond scikit-sundae's Python API), the remaining counters (steps, error test and
 nonlinear failures, Newton iterations, linear setups), the step size, ``IDASetSuppressAlg``,
 ``IDASetConstraints`` and IDA's error messages come from IDA itself. Elsewhere the integrator
@@ -96,7 +96,7 @@ _UNDERFLOW = 16.0 * np.finfo(float).eps
 
 
 def _sundae() -> ModuleType:
-    """:mod:`gelphase.integrators._sundae_internals` (imports scikit-sundae on first use)."""
+    """``gelphase.integrators._sundae_internals`` (imports scikit-sundae on first use)."""
     from . import _sundae_internals
 
     return _sundae_internals
