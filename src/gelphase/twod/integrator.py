@@ -1,0 +1,353 @@
+r"""Implicit adaptive time integration of the 2D DAE: NDF/BDF with Newton-Krylov.
+
+The step formulas, order and step-size control, error test and output interpolation are those
+of gelphase's 1D integrator (:mod:`gelphase.integrators.bdf`: the NDF of Shampine & Reichelt,
+orders 1-5, whose compiled bookkeeping pieces are reused here); the linear algebra is what
+differs. Per point the state is ``z = (J, u1, u2, p)``: the swelling ``J`` (the differential
+variable; the local error test runs over it) and the displacement and pore pressure, slaved to
+it by mechanical equilibrium. A step with coefficient ``c = h/alpha_k`` solves
+
+.. math::
+
+    PJ(u) - (J_\mathrm{pred} - \psi_J) - c\,D\cdot((1-\phi)JC^{-1}Dp) = 0,\qquad
+    D^T(S - p\operatorname{cof}F) = 0
+
+(:meth:`~gelphase.twod.discretisation.Discretisation2D.residual`) by Newton's method; each
+Newton correction by GMRES (:mod:`gelphase.twod.krylov`) on exact Jacobian-vector products,
+preconditioned by the exact Fourier-space inverse of the Newton matrix at the homogeneous state.
+Newton iterations stop on the scaled correction of ``J`` (CVODE's rate-based test, as in 1D).
+
+States are returned at output times from the step polynomial, then made consistent: the
+displacement and pressure are re-solved for the interpolated swelling (``c = 0``), so that every
+output is in mechanical equilibrium to round-off. Checkpoints (:meth:`KrylovNDF.checkpoint_state`)
+continue bit-identically.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..integrators.base import IntegrationError, IntegratorStats
+from ..integrators.bdf import (
+    _GAMMA, _KAPPA_NDF, MAX_ORDER, MIN_FACTOR, NEWTON_MAXITER, SAFETY, _accept, _change_step,
+    _coefficients, _predict, _rate_update, _scaled_norm,
+)
+from .discretisation import Discretisation2D
+from .krylov import gmres
+
+__all__ = ["KrylovNDF", "KrylovStats", "ConsistencyError", "consistent_state"]
+
+#: relative GMRES tolerance of the Newton corrections in a step
+STEP_KRYLOV_RTOL = 1e-4
+#: ... and of the consistent-state solves (initial state, outputs)
+CONSISTENT_KRYLOV_RTOL = 1e-10
+#: largest GMRES iteration count per solve
+KRYLOV_MAXITER = 150
+
+
+class ConsistencyError(RuntimeError):
+    """The displacement could not be put in mechanical equilibrium for the given swelling."""
+
+
+@dataclasses.dataclass
+class KrylovStats(IntegratorStats):
+    """The common counters plus the Krylov work: ``krylov_iterations`` (operator applications
+    in GMRES) and ``consistent_solves`` (equilibrium re-solves at outputs)."""
+
+    krylov_iterations: int = 0
+    consistent_solves: int = 0
+
+
+def _weights(disc: Discretisation2D) -> NDArray:
+    """GMRES unknown weights: displacements per grid spacing, pressures per stress scale."""
+    h = min(disc.grid.spacing)
+    pb = disc.phi_mean
+    fpp = abs(1.0 / pb + 1.0 / (1.0 - pb) - 2.0 * disc.chi)
+    stress = max(disc.values["G"] + disc.values["K"], pb * pb * fpp, 1e-3)
+    w = np.empty((3,) + disc.shape)
+    w[0] = w[1] = 1.0 / h
+    w[2] = 1.0 / stress
+    return w
+
+
+def _admissible(disc: Discretisation2D, J: NDArray) -> bool:
+    return bool(np.all(np.isfinite(J)) and np.all(J > disc.phi0))
+
+
+def consistent_state(
+    disc: Discretisation2D, J_target: NDArray, w0: NDArray | None = None, *, max_newton: int = 30,
+    stats: KrylovStats | None = None,
+) -> NDArray:
+    """Displacement and pore pressure ``w = (u1, u2, p)`` in mechanical equilibrium with
+    ``P J(u) = P J_target`` (``c = 0``), by damped Newton-Krylov from ``w0`` (default 0).
+
+    ``J_target`` must have the cell's mean swelling. Raises :class:`ConsistencyError` when Newton
+    does not converge.
+    """
+    b = disc.project(np.asarray(J_target, dtype=float))
+    w = np.zeros((3,) + disc.shape) if w0 is None else np.array(w0, dtype=float)
+    weights = _weights(disc)
+    scale = 1e-13 * max(1.0, disc.J_mean)
+    r = disc.residual(w, b, 0.0)
+    for _ in range(max_newton):
+        res = gmres(lambda v: disc.jvp(w, v, b, 0.0), -r, lambda x: disc.precondition(x, 0.0),
+                    weights, rtol=CONSISTENT_KRYLOV_RTOL, maxiter=KRYLOV_MAXITER)
+        if stats is not None:
+            stats.krylov_iterations += res.iterations
+            stats.newton_iterations += 1
+        dw = res.x
+        norm0 = float(np.linalg.norm((weights * disc.precondition(r, 0.0)).ravel()))
+        step = 1.0
+        while True:
+            trial = w + step * dw
+            s = disc.fields(trial[0], trial[1])
+            if _admissible(disc, s.J):
+                r_trial = disc.residual(trial, b, 0.0)
+                norm = float(np.linalg.norm((weights * disc.precondition(r_trial, 0.0)).ravel()))
+                if np.isfinite(norm) and (norm < norm0 or step < 1e-3):
+                    break
+            step *= 0.5
+            if step < 1e-4:
+                raise ConsistencyError(
+                    "no admissible equilibrium displacement found for the given swelling (the "
+                    "line search failed; J_target may be too far from a deformable state)"
+                )
+        w, r = trial, r_trial
+        dJ = np.max(np.abs(step * dw[:2])) if step < 1.0 else np.max(np.abs(dw[:2]))
+        if dJ <= scale * max(disc.grid.L1, disc.grid.L2) and res.converged:
+            return w
+    raise ConsistencyError(
+        f"Newton did not converge to mechanical equilibrium in {max_newton} iterations"
+    )
+
+
+class KrylovNDF:
+    """Variable-order NDF/BDF integrator of the 2D DAE with Newton-Krylov steps.
+
+    Parameters
+    ----------
+    disc : Discretisation2D
+    t0 : float
+    z0 : ndarray, shape ``(N1, N2, 4)``
+        Consistent initial state ``(J, u1, u2, p)`` (:func:`consistent_state`).
+    rtol, atol : float
+        Tolerances of the local error test on ``J``.
+    max_step, first_step, max_order, min_step, newton_tol
+        As for :class:`gelphase.integrators.bdf.BDFIntegrator`.
+    krylov_rtol : float
+        Relative GMRES tolerance of the Newton corrections.
+    """
+
+    name: ClassVar[str] = "krylov_ndf"
+    exact_restart: ClassVar[bool] = True
+
+    def __init__(
+        self,
+        disc: Discretisation2D,
+        t0: float,
+        z0: NDArray,
+        *,
+        rtol: float = 1e-6,
+        atol: float = 1e-8,
+        max_step: float = np.inf,
+        first_step: float | None = None,
+        max_order: int = MAX_ORDER,
+        min_step: float = 1e-14,
+        newton_tol: float = 0.1,
+        krylov_rtol: float = STEP_KRYLOV_RTOL,
+    ) -> None:
+        if not 1 <= max_order <= MAX_ORDER:
+            raise ValueError(f"max_order = {max_order} is out of range: 1 <= max_order <= {MAX_ORDER}")
+        self.disc = disc
+        self.t = float(t0)
+        self.rtol, self.atol = float(rtol), float(atol)
+        self.max_step = float(max_step)
+        self.max_order = int(max_order)
+        self.min_step = float(min_step)
+        self.newton_tol = float(newton_tol)
+        self.krylov_rtol = float(krylov_rtol)
+        self.stats = KrylovStats()
+        self.alpha, self.error_const = _coefficients(_KAPPA_NDF)
+        self._weights_ndf = [_GAMMA / a if a > 0 else _GAMMA * 0.0 for a in self.alpha]
+        self._gmres_weights = _weights(disc)
+        z0 = np.array(z0, dtype=float).reshape(disc.shape + (4,))
+        self.z = z0.ravel().copy()
+        self.n = self.z.size
+        ydot = np.zeros_like(z0)
+        ydot[..., 0] = disc.darcy(z0[..., 1], z0[..., 2], z0[..., 3])
+        self.stats.rhs_calls += 1
+        ydot = ydot.ravel()
+        if first_step is None:
+            J = z0[..., 0]
+            sc = self.atol + self.rtol * np.abs(J)
+            d0 = float(np.sqrt(np.mean((J / sc) ** 2)))
+            d1 = float(np.sqrt(np.mean((ydot[0::4] / sc.ravel()) ** 2)))
+            h = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
+            self.h = float(min(h, 1e-2))
+        else:
+            self.h = float(first_step)
+        self.h = min(self.h, self.max_step)
+        self.order = 1
+        self.D = np.zeros((MAX_ORDER + 3, self.n))
+        self.D[0] = self.z
+        self.D[1] = ydot * self.h
+        self.n_equal_steps = 0
+        self._rate = 1.0
+        self._failure = "none"
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def step_size(self) -> float:
+        return self.h
+
+    def _split(self, z: NDArray) -> NDArray:
+        """``w = (u1, u2, p)`` of a flat state, shape ``(3, N1, N2)``."""
+        return np.moveaxis(z.reshape(self.disc.shape + (4,))[..., 1:], -1, 0).copy()
+
+    def _join(self, J: NDArray, w: NDArray, out: NDArray) -> None:
+        Z = out.reshape(self.disc.shape + (4,))
+        Z[..., 0] = J
+        Z[..., 1:] = np.moveaxis(w, 0, -1)
+
+    def _newton(self, z_pred: NDArray, psi: NDArray, scale: NDArray, c: float) -> tuple[int, NDArray | None]:
+        """Newton-Krylov for the step; ``(outcome, z_new)``; outcome 0 converged, else a reason."""
+        disc = self.disc
+        Zp = z_pred.reshape(disc.shape + (4,))
+        b = Zp[..., 0] - psi.reshape(disc.shape + (4,))[..., 0]
+        w = self._split(z_pred)
+        scale_J = scale.reshape(disc.shape + (4,))[..., 0]
+        J_old = Zp[..., 0]
+        rate = self._rate
+        dnorm_old = 0.0
+        for k in range(NEWTON_MAXITER):
+            r = disc.residual(w, b, c)
+            self.stats.rhs_calls += 1
+            res = gmres(lambda v: disc.jvp(w, v, b, c), -r, lambda x: disc.precondition(x, c),
+                        self._gmres_weights, rtol=self.krylov_rtol, maxiter=KRYLOV_MAXITER)
+            self.stats.krylov_iterations += res.iterations
+            self.stats.newton_iterations += 1
+            if not np.all(np.isfinite(res.x)):
+                return 2, None
+            w = w + res.x
+            s = disc.fields(w[0], w[1])
+            if not _admissible(disc, s.J) or not disc.admissible(s):
+                return 1, None
+            J_new = disc.project(s.J)
+            dnorm = float(np.sqrt(np.mean(((J_new - J_old) / scale_J) ** 2)))
+            J_old = J_new
+            outcome, rate = _rate_update(k, rate, dnorm, dnorm_old, self.newton_tol, NEWTON_MAXITER)
+            if outcome == 0:
+                self._rate = rate
+                z_new = np.empty(self.n)
+                self._join(J_new, w, z_new)
+                return 0, z_new
+            if outcome == 2:
+                break
+            dnorm_old = dnorm
+        self._rate = 1.0
+        return 3, None
+
+    _FAILURES = {1: "a Newton iterate left the admissible set (phi in (0, 1), law limits)",
+                 2: "the Newton correction was not finite",
+                 3: "Newton iterations did not converge"}
+
+    def _reject(self, factor: float) -> None:
+        _change_step(self.D, self.order, factor)
+        self.h *= factor
+        self.n_equal_steps = 0
+        self.stats.failed_steps += 1
+
+    def step(self) -> None:
+        """Take one accepted step (retrying with smaller steps as needed)."""
+        z_pred, psi, scale = (np.empty(self.n) for _ in range(3))
+        while True:
+            if self.h < self.min_step * max(1.0, abs(self.t)):
+                raise IntegrationError(
+                    self.t, self.h, f"step size underflow after repeated failures (last: {self._failure})"
+                )
+            order = self.order
+            _predict(self.D, order, self._weights_ndf[order], self.atol, self.rtol, z_pred, psi, scale)
+            c = self.h / self.alpha[order]
+            outcome, z_new = self._newton(z_pred, psi, scale, c)
+            if outcome != 0:
+                self._failure = self._FAILURES[outcome]
+                self.stats.newton_failures += 1
+                self._reject(0.25)
+                continue
+            d = z_new - z_pred
+            error_norm = _scaled_norm(d, z_new, self.atol, self.rtol, self.error_const[order], 4)
+            if error_norm > 1.0:
+                factor = max(MIN_FACTOR, SAFETY * error_norm ** (-1.0 / (order + 1)))
+                self.stats.error_test_failures += 1
+                self._failure = f"local error test failed (error norm {error_norm:.3g})"
+                self._reject(factor)
+                continue
+            break
+        self.stats.steps += 1
+        self.t += self.h
+        self.z[:] = z_new
+        self.order, factor, self.n_equal_steps = _accept(
+            self.D, order, d, z_new, self.n_equal_steps, error_norm, self.error_const,
+            self.max_order, self.atol, self.rtol, 4, self.max_step / self.h,
+        )
+        self.h *= factor
+
+    def _interpolate(self, t: float) -> NDArray:
+        order = self.order
+        if t == self.t:
+            return self.D[0].copy()
+        x = (t - (self.t - self.h * np.arange(order))) / (self.h * (1 + np.arange(order)))
+        return self.D[0] + self.D[1 : order + 1].T @ np.cumprod(x)
+
+    def advance(self, t_out: float) -> NDArray[np.float64]:
+        """Integrate up to ``t_out``; the consistent state there, shape ``(N1, N2, 4)``."""
+        start = time.perf_counter()
+        try:
+            while self.t < t_out:
+                self.step()
+            z = self._interpolate(t_out).reshape(self.disc.shape + (4,))
+            if t_out != self.t:
+                w = consistent_state(self.disc, z[..., 0], np.moveaxis(z[..., 1:], -1, 0),
+                                     stats=self.stats)
+                self.stats.consistent_solves += 1
+                s = self.disc.fields(w[0], w[1])
+                out = np.empty(self.n)
+                self._join(self.disc.project(s.J), w, out)
+                z = out.reshape(self.disc.shape + (4,))
+        except ConsistencyError as exc:
+            raise IntegrationError(self.t, self.h, f"output at t = {t_out:.6g}: {exc}") from exc
+        finally:
+            self.stats.wall_time += time.perf_counter() - start
+        return z
+
+    # ------------------------------------------------------------------ checkpoints
+    def checkpoint_state(self) -> dict[str, Any]:
+        """Time, step size, order, differences ``D``, the Newton rate and the counters."""
+        state: dict[str, Any] = {
+            "t": self.t, "h": self.h, "order": self.order, "n_equal_steps": self.n_equal_steps,
+            "D": self.D.copy(), "newton_rate": self._rate,
+        }
+        state.update({f"stats_{k}": v for k, v in dataclasses.asdict(self.stats).items()})
+        return state
+
+    @classmethod
+    def restore(cls, disc: Discretisation2D, state: Mapping[str, Any], **options: Any) -> KrylovNDF:
+        """An integrator continuing bit-identically from :meth:`checkpoint_state` output."""
+        D = np.array(state["D"], dtype=float)
+        options = {**options, "first_step": 1.0}  # replaced below
+        integ = cls(disc, float(state["t"]), D[0].reshape(disc.shape + (4,)), **options)
+        integ.t = float(state["t"])
+        integ.h = float(state["h"])
+        integ.order = int(state["order"])
+        integ.n_equal_steps = int(state["n_equal_steps"])
+        integ.D = D
+        integ.z = D[0].copy()
+        integ._rate = float(state["newton_rate"])
+        integ.stats = KrylovStats.from_dict({k[6:]: v for k, v in state.items() if k.startswith("stats_")})
+        return integ
