@@ -75,6 +75,8 @@ __all__ = ["Discretisation2D", "Fields"]
 
 #: complex-step size of the Jacobian-vector products
 COMPLEX_STEP = 1e-30
+#: default couple-stress modulus eta of the network rotation gradient (docs/model2d.md, section 9)
+DEFAULT_COUPLE_MODULUS = 1.0
 
 
 @dataclass
@@ -107,8 +109,15 @@ class Discretisation2D:
         The mean deformation gradient of the cell.
     """
 
-    def __init__(self, params: Parameters | Mapping[str, Any], grid: ReferenceGrid, base: str):
+    def __init__(self, params: Parameters | Mapping[str, Any], grid: ReferenceGrid, base: str,
+                 *, couple_modulus: float = DEFAULT_COUPLE_MODULUS):
         v = resolve_parameters(params, {}, base=base)
+        eta = float(couple_modulus) if np.ndim(couple_modulus) == 0 else np.nan
+        if not (np.isfinite(eta) and eta >= 0.0):
+            raise ParameterError(
+                f"couple_modulus = {couple_modulus!r} is out of range: it must be a finite number >= 0"
+            )
+        self.couple_modulus = eta
         for name, value in v.items():
             if np.ndim(value) != 0:
                 raise ParameterError(f"{name} = {value!r}: a 2D run takes one value per parameter")
@@ -139,7 +148,11 @@ class Discretisation2D:
         blind = (ops["kappa1"] != ops["K1"]) | (ops["kappa2"] != ops["K2"])
         blind = np.broadcast_to(blind, ops["E"].shape).copy()
         self._blind = blind
-        self._precond_cache: dict[float, NDArray] = {}
+        self._precond_cache: dict[tuple, NDArray] = {}
+        pb = self.phi_mean
+        #: coefficients of the preconditioner: the mixing curvature f'' and the Darcy mobility
+        #: 1 - phi of the homogeneous state it linearises (see :meth:`adapt_preconditioner`)
+        self.preconditioner_coefficients = (1.0 / pb + 1.0 / (1.0 - pb) - 2.0 * self.chi, 1.0 - pb)
         self.n_fields = 4  # J, u1, u2, p per point
 
     # ------------------------------------------------------------------ layout
@@ -177,6 +190,17 @@ class Discretisation2D:
                   and np.all(self.law.admissible_2d(y, s.J, s.Jt, self.a)))
         return bool(ok)
 
+    # ------------------------------------------------------------------ network rotation
+    def _rotation(self, s: Fields) -> tuple[NDArray, NDArray, NDArray]:
+        """Rotation angle theta of ``F Fbar^-1`` and ``(dtheta/ds, dtheta/dt)`` with
+        ``s = G21 - G12``, ``t = G11 + G22`` (``G = F Fbar^-1``)."""
+        m1, m2 = self.Fbar
+        sk = s.F21 / m1 - s.F12 / m2
+        tr = s.F11 / m1 + s.F22 / m2
+        theta = np.arctan(sk / tr)
+        r2 = sk * sk + tr * tr
+        return theta, tr / r2, -sk / r2
+
     # ------------------------------------------------------------------ energy and stress
     def _mixing(self, phi: NDArray) -> tuple[NDArray, NDArray]:
         """Flory-Huggins ``f(phi)`` and ``f - phi f'``."""
@@ -197,7 +221,11 @@ class Discretisation2D:
         grad = 0.5 * (q1 * (A11 * q1 + A12 * q2) + q2 * (A12 * q1 + A22 * q2))
         c = s.F11 * s.Ft11 + s.F12 * s.Ft12 + s.F21 * s.Ft21 + s.F22 * s.Ft22 - 2.0
         y = s.Ft11 * s.Ft11 + s.Ft12 * s.Ft12 + s.Ft21 * s.Ft21 + s.Ft22 * s.Ft22 - 2.0
-        return s.J * f + grad + self.law.nonlocal_energy_2d(c, y, s.J, s.Jt, self.a)
+        out = s.J * f + grad + self.law.nonlocal_energy_2d(c, y, s.J, s.Jt, self.a)
+        if self.couple_modulus > 0.0:
+            t1, t2 = self.grid.gradient(self._rotation(s)[0])
+            out = out + 0.5 * self.couple_modulus * (t1 * t1 + t2 * t2)
+        return out
 
     def free_energy(self, u1: NDArray, u2: NDArray) -> float:
         r""":math:`\Psi_h` (per unit depth of the plane-strain cell)."""
@@ -233,6 +261,15 @@ class Discretisation2D:
             net = [2.0 * ec * t for t in Ft]  # g(ec F) = ec gF
         else:
             net = [ec * t + g.smooth(ec * f + 2.0 * ey * t) for t, f in zip(Ft, F)]
+        if self.couple_modulus > 0.0:
+            theta, d_s, d_t = self._rotation(s)
+            t1, t2 = g.gradient(theta)
+            lap = -self.couple_modulus * g.divergence(t1, t2)
+            m1, m2 = self.Fbar
+            net[0] = net[0] + lap * d_t / m1
+            net[3] = net[3] + lap * d_t / m2
+            net[2] = net[2] + lap * d_s / m1
+            net[1] = net[1] - lap * d_s / m2
         S11 = Fr1 * r1 / J + net[0] + iso * C11
         S12 = Fr1 * r2 / J + net[1] + iso * C12
         S21 = Fr2 * r1 / J + net[2] + iso * C21
@@ -292,7 +329,7 @@ class Discretisation2D:
         w1, w2 = k1f * mu1, k2f * mu2
         kk = k1f * k1f + k2f * k2f
         u = k1 * k1 + k2 * k2
-        fpp = 1.0 / pb + 1.0 / (1.0 - pb) - 2.0 * self.chi
+        fpp, mob = self.preconditioner_coefficients
         alpha = pb * pb * Jb * (fpp + u) + Jb * Jb * (e["eJJ"] + E * (2.0 * e["eJJt"] + E * e["eJtJt"]))
         beta = 2.0 * (e["ec"] * E + e["ey"] * E * E) * kk
         aww = e["ecc"] * (1.0 + E) ** 2 + 4.0 * e["ecy"] * E * (1.0 + E) + 4.0 * e["eyy"] * E * E
@@ -301,10 +338,15 @@ class Discretisation2D:
         H11 = alpha * k1 * k1 + beta + aww * w1 * w1 + 2.0 * awk * w1 * k1
         H12 = alpha * k1 * k2 + aww * w1 * w2 + awk * (w1 * k2 + k1 * w2)
         H22 = alpha * k2 * k2 + beta + aww * w2 * w2 + 2.0 * awk * w2 * k2
+        # network rotation gradient: eta |kappa|^2 / 4 (k_perp k_perp^T), k_perp = (-k2, k1)
+        rot = 0.25 * self.couple_modulus * kk
+        H11 = H11 + rot * k2 * k2
+        H12 = H12 - rot * k1 * k2
+        H22 = H22 + rot * k1 * k1
         N = np.zeros(E.shape + (3, 3), dtype=complex)
         N[..., 0, 0] = 1j * Jb * k1
         N[..., 0, 1] = 1j * Jb * k2
-        N[..., 0, 2] = c * (1.0 - pb) * Jb * u
+        N[..., 0, 2] = c * mob * Jb * u
         N[..., 1, 0] = H11
         N[..., 1, 1] = H12
         N[..., 2, 0] = H12
@@ -313,13 +355,26 @@ class Discretisation2D:
         N[..., 2, 2] = 1j * Jb * k2
         return N
 
+    def adapt_preconditioner(self, s: Fields) -> None:
+        r"""Let the preconditioner linearise an effective homogeneous state of the fields ``s``:
+        the mean swelling with the cell averages of the mixing stiffness
+        :math:`\phi^2f''(\phi)/J` and of the Darcy coefficient :math:`(1-\phi)J` (the
+        coefficients that change sign or scale most when the mixture separates)."""
+        phi, J = s.phi, s.J
+        Jb, pb = self.J_mean, self.phi_mean
+        fpp = 1.0 / phi + 1.0 / (1.0 - phi) - 2.0 * self.chi
+        fpp_eff = float(np.mean(phi * phi * fpp / J)) * Jb / (pb * pb)
+        mob_eff = float(np.mean((1.0 - phi) * J)) / Jb
+        self.preconditioner_coefficients = (fpp_eff, mob_eff)
+
     def mode_matrix(self, c: float) -> NDArray:
         """The homogeneous-state Newton matrix per wavevector (rows ``r_J, r_u1, r_u2``, columns
         ``u1, u2, p``; rfft2 layout)."""
         return self._mode_matrix(c)
 
     def _inverse_modes(self, c: float) -> NDArray:
-        inv = self._precond_cache.get(c)
+        key = (c, *self.preconditioner_coefficients)
+        inv = self._precond_cache.get(key)
         if inv is None:
             N = self._mode_matrix(c)
             dead = self._blind.copy()
@@ -329,7 +384,7 @@ class Discretisation2D:
             inv[dead] = 0.0
             if len(self._precond_cache) > 8:
                 self._precond_cache.clear()
-            self._precond_cache[c] = inv
+            self._precond_cache[key] = inv
         return inv
 
     def precondition(self, r: NDArray, c: float) -> NDArray:

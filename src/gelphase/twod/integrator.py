@@ -46,7 +46,14 @@ __all__ = ["KrylovNDF", "KrylovStats", "ConsistencyError", "consistent_state"]
 #: relative GMRES tolerance of the Newton corrections in a step
 STEP_KRYLOV_RTOL = 1e-4
 #: ... and of the consistent-state solves (initial state, outputs)
-CONSISTENT_KRYLOV_RTOL = 1e-10
+CONSISTENT_KRYLOV_RTOL = 1e-8
+#: consistent states: swelling residual per mean swelling, force residual per stress scale
+#: and grid spacing
+CONSISTENT_J_TOL = 1e-12
+CONSISTENT_FORCE_TOL = 1e-10
+#: the Newton contraction rate carried into a step is at least this (a first iterate is
+#: accepted only when its correction is below newton_tol / rate)
+MIN_CARRIED_RATE = 0.2
 #: largest GMRES iteration count per solve
 KRYLOV_MAXITER = 150
 
@@ -87,43 +94,52 @@ def consistent_state(
     """Displacement and pore pressure ``w = (u1, u2, p)`` in mechanical equilibrium with
     ``P J(u) = P J_target`` (``c = 0``), by damped Newton-Krylov from ``w0`` (default 0).
 
+    Converged when the swelling residual is below ``1e-12 J_mean`` and the force residual below
+    ``1e-10`` times the stress scale per grid spacing (round-off of the stress divergence).
     ``J_target`` must have the cell's mean swelling. Raises :class:`ConsistencyError` when Newton
     does not converge.
     """
     b = disc.project(np.asarray(J_target, dtype=float))
     w = np.zeros((3,) + disc.shape) if w0 is None else np.array(w0, dtype=float)
     weights = _weights(disc)
-    scale = 1e-13 * max(1.0, disc.J_mean)
+    tol_J = CONSISTENT_J_TOL * disc.J_mean
+    tol_u = CONSISTENT_FORCE_TOL * weights[0, 0, 0] / weights[2, 0, 0]
+    disc.adapt_preconditioner(disc.fields(w[0], w[1]))
     r = disc.residual(w, b, 0.0)
+
+    def merit(res: NDArray) -> float:
+        return max(float(np.max(np.abs(res[0]))) / tol_J, float(np.max(np.abs(res[1:]))) / tol_u)
+
+    m = merit(r)
     for _ in range(max_newton):
+        if m <= 1.0:
+            return w
         res = gmres(lambda v: disc.jvp(w, v, b, 0.0), -r, lambda x: disc.precondition(x, 0.0),
-                    weights, rtol=CONSISTENT_KRYLOV_RTOL, maxiter=KRYLOV_MAXITER)
+                    weights, rtol=CONSISTENT_KRYLOV_RTOL, maxiter=3 * KRYLOV_MAXITER)
         if stats is not None:
             stats.krylov_iterations += res.iterations
             stats.newton_iterations += 1
-        dw = res.x
-        norm0 = float(np.linalg.norm((weights * disc.precondition(r, 0.0)).ravel()))
         step = 1.0
         while True:
-            trial = w + step * dw
+            trial = w + step * res.x
             s = disc.fields(trial[0], trial[1])
-            if _admissible(disc, s.J):
+            if disc.admissible(s):
                 r_trial = disc.residual(trial, b, 0.0)
-                norm = float(np.linalg.norm((weights * disc.precondition(r_trial, 0.0)).ravel()))
-                if np.isfinite(norm) and (norm < norm0 or step < 1e-3):
+                m_trial = merit(r_trial)
+                if np.isfinite(m_trial) and (m_trial < m or m_trial <= 1.0):
                     break
             step *= 0.5
-            if step < 1e-4:
+            if step < 1e-3:
                 raise ConsistencyError(
                     "no admissible equilibrium displacement found for the given swelling (the "
-                    "line search failed; J_target may be too far from a deformable state)"
+                    f"line search failed at residual {m:.3g} times the tolerance)"
                 )
-        w, r = trial, r_trial
-        dJ = np.max(np.abs(step * dw[:2])) if step < 1.0 else np.max(np.abs(dw[:2]))
-        if dJ <= scale * max(disc.grid.L1, disc.grid.L2) and res.converged:
-            return w
+        w, r, m = trial, r_trial, m_trial
+    if m <= 1.0:
+        return w
     raise ConsistencyError(
-        f"Newton did not converge to mechanical equilibrium in {max_newton} iterations"
+        f"Newton did not converge to mechanical equilibrium in {max_newton} iterations "
+        f"(residual {m:.3g} times the tolerance)"
     )
 
 
@@ -142,6 +158,10 @@ class KrylovNDF:
         As for :class:`gelphase.integrators.bdf.BDFIntegrator`.
     krylov_rtol : float
         Relative GMRES tolerance of the Newton corrections.
+    adaptive_preconditioner : bool
+        Re-linearise the Fourier preconditioner about the effective homogeneous state of each
+        step's predictor (:meth:`Discretisation2D.adapt_preconditioner`; default). False keeps
+        the linearisation about the mean state.
     """
 
     name: ClassVar[str] = "krylov_ndf"
@@ -161,6 +181,7 @@ class KrylovNDF:
         min_step: float = 1e-14,
         newton_tol: float = 0.1,
         krylov_rtol: float = STEP_KRYLOV_RTOL,
+        adaptive_preconditioner: bool = True,
     ) -> None:
         if not 1 <= max_order <= MAX_ORDER:
             raise ValueError(f"max_order = {max_order} is out of range: 1 <= max_order <= {MAX_ORDER}")
@@ -172,6 +193,7 @@ class KrylovNDF:
         self.min_step = float(min_step)
         self.newton_tol = float(newton_tol)
         self.krylov_rtol = float(krylov_rtol)
+        self.adaptive_preconditioner = bool(adaptive_preconditioner)
         self.stats = KrylovStats()
         self.alpha, self.error_const = _coefficients(_KAPPA_NDF)
         self._weights_ndf = [_GAMMA / a if a > 0 else _GAMMA * 0.0 for a in self.alpha]
@@ -223,8 +245,10 @@ class KrylovNDF:
         w = self._split(z_pred)
         scale_J = scale.reshape(disc.shape + (4,))[..., 0]
         J_old = Zp[..., 0]
-        rate = self._rate
+        rate = max(self._rate, MIN_CARRIED_RATE)
         dnorm_old = 0.0
+        if self.adaptive_preconditioner:
+            disc.adapt_preconditioner(disc.fields(w[0], w[1]))
         for k in range(NEWTON_MAXITER):
             r = disc.residual(w, b, c)
             self.stats.rhs_calls += 1
@@ -232,7 +256,7 @@ class KrylovNDF:
                         self._gmres_weights, rtol=self.krylov_rtol, maxiter=KRYLOV_MAXITER)
             self.stats.krylov_iterations += res.iterations
             self.stats.newton_iterations += 1
-            if not np.all(np.isfinite(res.x)):
+            if not res.converged or not np.all(np.isfinite(res.x)):
                 return 2, None
             w = w + res.x
             s = disc.fields(w[0], w[1])
@@ -254,7 +278,7 @@ class KrylovNDF:
         return 3, None
 
     _FAILURES = {1: "a Newton iterate left the admissible set (phi in (0, 1), law limits)",
-                 2: "the Newton correction was not finite",
+                 2: "GMRES did not converge (or gave a non-finite Newton correction)",
                  3: "Newton iterations did not converge"}
 
     def _reject(self, factor: float) -> None:
