@@ -360,6 +360,10 @@ class Simulation:
             if Path(output).exists():
                 return open_run(output)  # already finished
             raise FileNotFoundError(f"no interrupted run to resume at {output} (no {run.path})")
+        if run.config().get("dims") == 2:  # a 2D run (gelphase.twod.simulation)
+            from .twod.simulation import Simulation2D
+
+            return Simulation2D.resume(output, progress=progress, observers=observers)
         sim = cls.from_config(run.config(), output=output, progress=progress, observers=observers)
         return sim.run(resume=True)
 
@@ -552,6 +556,10 @@ def simulate(params: Parameters, *, L: float, dx: float = 0.5, t_end: float | No
     those of :class:`Simulation` (``output``, ``field_times``, ``solver_options``,
     ``checkpoint_interval``, ``progress``, ``threshold``, ``observers``, ``fast_forward``).
 
+    With a pair ``L = (L1, L2)`` (the reference cell) the run is two-dimensional and this is
+    :func:`gelphase.twod.simulate` (options ``base``, ``initial`` of shape ``(N1, N2)``, ...;
+    ``docs/twod.md``).
+
     Examples
     --------
     >>> from gelphase import Parameters, simulate
@@ -560,6 +568,13 @@ def simulate(params: Parameters, *, L: float, dx: float = 0.5, t_end: float | No
     >>> float(ds.mass[-1] / ds.mass[0])
     1.0
     """
+    if not isinstance(L, (str, bytes)) and np.ndim(L) >= 1:  # L = (L1, L2): a 2D run
+        from .twod.simulation import simulate as simulate_2d
+
+        if solver != "bdf":  # (the 1D default stands for the 2D default integrator)
+            options["solver"] = solver
+        return simulate_2d(params, L=L, dx=dx, t_end=t_end, times=times, seed=seed, noise=noise,
+                           initial=initial, rtol=rtol, atol=atol, **options)
     sim = Simulation(params, L=L, dx=dx, t_end=t_end, times=times, seed=seed, noise=noise,
                      initial=initial, rtol=rtol, atol=atol, solver=solver, **options)
     return sim.run()

@@ -17,13 +17,21 @@ Modules
     growth rates of the homogeneous states for any reference wavevector, instability cases,
     most unstable wavenumbers, bands and spinodals.
 
-The 2D discretisation and solver are not part of this package yet.
+``grid``, ``discretisation``, ``krylov``, ``integrator``
+    the reference grid, the pseudo-spectral semi-discrete model and its Newton-Krylov NDF
+    integrator.
+``simulation``, ``observers``, ``output``
+    2D runs (:func:`simulate`, :class:`Simulation2D`): initial state, observers, streaming
+    netCDF output, checkpoints and resume (``docs/twod.md``).
 """
 
 from .model import BASE_STATES, mean_deformation, principal_stretches, resolve_parameters
 from .stability import growth_rate, growth_rate_wavevector, summary
 
+from .simulation import Simulation2D, simulate  # noqa: E402
+
 __all__ = [
+    "simulate", "Simulation2D",
     "BASE_STATES", "mean_deformation", "principal_stretches", "resolve_parameters",
     "growth_rate", "growth_rate_wavevector", "summary",
 ]
