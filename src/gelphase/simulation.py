@@ -353,7 +353,8 @@ class Simulation:
         run (the full integrator state, including the Jacobian, is checkpointed). With
         ``ida`` the integrator is restarted from the checkpointed state, so the output
         agrees with an uninterrupted run within the tolerances. A run started with user
-        observers needs the same ``observers`` (names and intervals are checked).
+        observers needs the same ``observers`` (names and intervals are checked). A 2D run
+        (configuration ``dims = 2``) is resumed by :meth:`gelphase.twod.Simulation2D.resume`.
         """
         run = RunDirectory(output)
         if not run.exists():
