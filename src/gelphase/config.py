@@ -11,8 +11,9 @@ A run file has the tables ``[parameters]`` (the fields of :class:`~gelphase.Para
     ell = 2.0
 
     [grid]
-    L = 1000.0
-    dx = 0.5
+    L = 1000.0             # a 2D run: L = [L1, L2], the reference cell (docs/twod.md)
+    dx = 0.5               # 2D: one spacing or [dx1, dx2]
+    # base = "isotropic"   # 2D only: the mean deformation, "isotropic" or "confined"
 
     [time]
     t_end = 1e5
@@ -43,9 +44,12 @@ from __future__ import annotations
 import math
 import tomllib
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, StrictBool, ValidationError, field_validator
+from pydantic import (
+    BaseModel, ConfigDict, Field, StrictBool, TypeAdapter, ValidationError, field_validator,
+    model_validator,
+)
 from pydantic_core import PydanticCustomError
 
 from .parameters import ParameterError, Parameters
@@ -57,9 +61,86 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
 
 
+def _grid_error(message: str) -> PydanticCustomError:
+    return PydanticCustomError("grid", "{message}", {"message": message})
+
+
+def _positive(name: str, value: Any, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise _grid_error(f"[grid] {name} = {value!r} is not a number: it must be a finite {what} > 0")
+    if not (math.isfinite(value) and value > 0):
+        raise _grid_error(f"[grid] {name} = {value!r} is out of range: it must be a finite {what} > 0")
+    return float(value)
+
+
+_POSITIVE = TypeAdapter(Annotated[float, Field(gt=0)])
+
+
+def _length_or_pair(name: str, value: Any, what: str) -> float | tuple[float, float]:
+    if not isinstance(value, (list, tuple)):  # one length: pydantic's own check and message
+        try:
+            return _POSITIVE.validate_python(value)
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            raise PydanticCustomError(err["type"], "{message}", {"message": err["msg"]}) from None
+    if isinstance(value, (list, tuple)):
+        if len(value) != 2:
+            raise _grid_error(
+                f"[grid] {name} = {list(value)!r} is not a pair: give one {what} (1D) or two, "
+                f"[{name}1, {name}2] (2D)"
+            )
+        return (_positive(f"{name}[0]", value[0], what), _positive(f"{name}[1]", value[1], what))
+    return _positive(name, value, what)
+
+
 class GridConfig(_Strict):
-    L: float = Field(gt=0, description="domain length")
-    dx: float = Field(0.5, gt=0, description="grid spacing")
+    """The ``[grid]`` table: ``L`` (1D: domain length; 2D: the reference cell ``[L1, L2]``),
+    ``dx`` (a spacing, or a pair in 2D) and, in 2D only, ``base`` (the mean deformation of the
+    cell, ``"isotropic"`` or ``"confined"``; default ``"isotropic"``)."""
+
+    L: Any = Field(description="domain length, or the reference cell [L1, L2] of a 2D run")
+    dx: Any = Field(0.5, description="grid spacing (a pair [dx1, dx2] allowed in 2D)")
+    base: Any = Field(None, description="2D base state: 'isotropic' or 'confined'")
+
+    @field_validator("L", mode="before")
+    @classmethod
+    def _L(cls, v: Any) -> Any:
+        return _length_or_pair("L", v, "length")
+
+    @field_validator("dx", mode="before")
+    @classmethod
+    def _dx(cls, v: Any) -> Any:
+        return _length_or_pair("dx", v, "spacing")
+
+    @field_validator("base", mode="before")
+    @classmethod
+    def _base(cls, v: Any) -> Any:
+        if v is not None and v not in ("isotropic", "confined"):
+            raise _grid_error(
+                f"[grid] base = {v!r} is not a known base state: choose 'isotropic' "
+                "(Fbar = sqrt(J) I) or 'confined' (Fbar = diag(J, 1))"
+            )
+        return v
+
+    @model_validator(mode="after")
+    def _dimensions(self) -> "GridConfig":
+        if self.dims == 1:
+            if isinstance(self.dx, tuple):
+                raise _grid_error(
+                    f"[grid] dx = {list(self.dx)!r} is a pair, but L = {self.L!r} is one length: "
+                    "a pair of spacings needs a 2D cell, L = [L1, L2]"
+                )
+            if self.base is not None:
+                raise _grid_error(
+                    f"[grid] base = {self.base!r} is a setting of 2D runs: give L = [L1, L2], "
+                    "or drop base for a 1D run"
+                )
+        return self
+
+    @property
+    def dims(self) -> int:
+        """1 (``L`` one length) or 2 (``L = [L1, L2]``)."""
+        return 2 if isinstance(self.L, tuple) else 1
 
 
 class TimeConfig(_Strict):
@@ -80,6 +161,36 @@ class TimeConfig(_Strict):
 class InitialConfig(_Strict):
     seed: int | None = Field(0, ge=0)
     noise: float = Field(1e-3, ge=0, allow_inf_nan=False)
+
+
+#: integrators of 2D runs (:data:`gelphase.twod.simulation.SOLVERS_2D`)
+_SOLVERS_2D = ("krylov_ndf",)
+
+
+def check_dimensions(grid: GridConfig, solver: "SolverConfig", field_times: Any = "all") -> None:
+    """The solver settings that depend on the dimension of the cell (ParameterError otherwise)."""
+    name = solver.name
+    if grid.dims == 1 and name in _SOLVERS_2D:
+        raise ParameterError(
+            f"[solver] name = {name!r} is the integrator of 2D runs: a 1D run (one length L) "
+            "uses 'bdf' or 'ida'; give L = [L1, L2] for a 2D run"
+        )
+    if grid.dims == 2:
+        if "name" in solver.model_fields_set and name not in _SOLVERS_2D:
+            raise ParameterError(
+                f"[solver] name = {name!r} is not an integrator of 2D runs: use "
+                f"{' or '.join(map(repr, _SOLVERS_2D))} (or leave name out)"
+            )
+        if solver.fast_forward is not False:
+            raise ParameterError(
+                f"[solver] fast_forward = {solver.fast_forward!r}: fast-forward is not available "
+                "for 2D runs; use fast_forward = false"
+            )
+        if field_times not in ("all", None, []):
+            raise ParameterError(
+                f"[time] field_times = {field_times!r}: 2D runs store the fields at every output "
+                'time; leave field_times out (or "all")'
+            )
 
 
 class SolverConfig(_Strict):
@@ -106,9 +217,11 @@ class SolverConfig(_Strict):
     def _registered(cls, v: str) -> str:
         from .integrators import registered_integrators
 
+        known = [*registered_integrators(), *_SOLVERS_2D]
         names = [repr(n) for n in registered_integrators()]
-        if v not in registered_integrators():
+        if v not in known:
             choices = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " or " + names[-1]
+            choices += f" (1D runs), or {' or '.join(map(repr, _SOLVERS_2D))} (2D runs)"
             raise PydanticCustomError("integrator", "input should be {choices}",
                                       {"choices": choices})
         return v
@@ -129,12 +242,43 @@ class RunConfig(_Strict):
         Parameters.from_dict(v)  # raises ParameterError with the precise message
         return v
 
+    @model_validator(mode="after")
+    def _dimensions(self) -> "RunConfig":
+        try:
+            check_dimensions(self.grid, self.solver, self.time.field_times)
+        except ParameterError as exc:
+            raise PydanticCustomError("dimensions", "{message}", {"message": str(exc)}) from None
+        return self
+
+    @property
+    def dims(self) -> int:
+        """1 or 2: the dimension of the run (``[grid] L`` one length or a pair)."""
+        return self.grid.dims
+
     @property
     def params(self) -> Parameters:
         return Parameters.from_dict(self.parameters)
 
+    @property
+    def run_parameters(self) -> Parameters | dict[str, Any]:
+        """The parameters to run with: :attr:`params` in 1D; in 2D the table as a mapping (so
+        that ``stress`` defaults to ``"variational"``, :func:`gelphase.twod.model.resolve_parameters`)."""
+        return dict(self.parameters) if self.dims == 2 else self.params
+
+    def make_simulation(self, **kwargs: Any) -> Any:
+        """The :class:`gelphase.Simulation` (1D) or :class:`gelphase.twod.Simulation2D` (2D)
+        of this run file; ``kwargs`` (``output``, ``progress``, ...) are passed on."""
+        if self.dims == 2:
+            from .twod.simulation import Simulation2D
+
+            return Simulation2D(self.run_parameters, **kwargs, **self.simulation_kwargs())
+        from .simulation import Simulation
+
+        return Simulation(self.params, **kwargs, **self.simulation_kwargs())
+
     def simulation_kwargs(self) -> dict[str, Any]:
-        """Keyword arguments of :class:`gelphase.Simulation` (besides params and output)."""
+        """Keyword arguments of :class:`gelphase.Simulation` (besides params and output);
+        of :class:`gelphase.twod.Simulation2D` for a 2D run file."""
         from .simulation import default_output_times
 
         t = self.time
@@ -144,6 +288,21 @@ class RunConfig(_Strict):
             times = default_output_times(t.t_end, t.per_decade, t.t_first)
         else:
             raise ParameterError("[time]: give t_end (and optionally per_decade) or times")
+        if self.dims == 2:
+            return dict(
+                L=self.grid.L,
+                dx=self.grid.dx,
+                base=self.grid.base or "isotropic",
+                t_end=t.t_end,
+                times=times,
+                seed=self.initial.seed,
+                noise=self.initial.noise,
+                solver="krylov_ndf",
+                rtol=self.solver.rtol,
+                atol=self.solver.atol,
+                checkpoint_interval=self.solver.checkpoint_interval,
+                solver_options=self.solver.options,
+            )
         return dict(
             L=self.grid.L,
             dx=self.grid.dx,
@@ -175,6 +334,8 @@ def _format_errors(exc: ValidationError, source: str) -> str:
             lines.append(f"[parameters] {err['ctx']['error']}")
         elif err["type"] == "fast_forward":
             lines.append(f"[solver] {err['msg']}")
+        elif err["type"] in ("grid", "dimensions"):
+            lines.append(err["msg"])
         else:
             lines.append(f"{loc} = {err.get('input')!r}: {err['msg'].lower()}")
     return f"{source}: " + "; ".join(lines)
