@@ -176,7 +176,7 @@ def check_dimensions(grid: GridConfig, solver: "SolverConfig", field_times: Any 
             "uses 'bdf' or 'ida'; give L = [L1, L2] for a 2D run"
         )
     if grid.dims == 2:
-        if "name" in solver.model_fields_set and name not in _SOLVERS_2D:
+        if name not in (*_SOLVERS_2D, "bdf"):  # "bdf", the default: the 2D NDF/BDF integrator
             raise ParameterError(
                 f"[solver] name = {name!r} is not an integrator of 2D runs: use "
                 f"{' or '.join(map(repr, _SOLVERS_2D))} (or leave name out)"

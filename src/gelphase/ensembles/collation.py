@@ -114,6 +114,11 @@ def collate(
             ) from None
     directory = Path(directory).resolve()
     spec = load_sweep_directory(directory)
+    if spec.dims == 2:
+        raise ParameterError(
+            f"{directory}: collate does not support sweeps over 2D runs yet ([grid] L = "
+            f"{list(spec.grid.L)}); read the runs' files (runs/<point>/rNNN.nc) directly"
+        )
     axes = spec.axis_list
     points = spec.points()
     times = spec.output_times()

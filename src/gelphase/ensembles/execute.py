@@ -16,7 +16,7 @@ from typing import Any
 from ..parameters import ParameterError, Parameters
 from ..simulation import Simulation
 from .manifest import Manifest, _prepare_directory, _scan
-from .run import _DONE, RunTask, run_one
+from .run import _DONE, RunTask, is_2d, make_run, run_one
 from .spec import SweepSpec, load_sweep
 from .status import SweepStatus, sweep_status
 
@@ -26,6 +26,9 @@ __all__ = ["local_cluster", "run_sweep"]
 def _preflight(spec: SweepSpec) -> None:
     """Build the first run and its integrator once, so bad run settings fail before any run."""
     task = spec.tasks("/nonexistent")[0]
+    if is_2d(task.simulation):  # Simulation2D checks parameters and integrator options itself
+        make_run(task)
+        return
     sim = Simulation(Parameters.from_dict(task.parameters), seed=task.seed, progress=False,
                      **task.simulation)
     try:

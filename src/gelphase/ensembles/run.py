@@ -41,7 +41,20 @@ ANALYSIS_NAMES: tuple[str, ...] = (
 )
 
 
+#: the time series a 2D run must hold (:mod:`gelphase.twod.observers`)
+ANALYSIS_NAMES_2D: tuple[str, ...] = (
+    "free_energy",
+    "solvent_volume",
+    "network_mass",
+    "mechanical_residual",
+)
+
 _DONE = ("complete", "failed")
+
+
+def is_2d(simulation: dict[str, Any]) -> bool:
+    """Whether a task's simulation settings are those of a 2D run (``L = [L1, L2]``)."""
+    return np.ndim(simulation.get("L")) == 1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -110,7 +123,8 @@ def inspect_run(path: str | os.PathLike, *, seed: int | None = None,
                 error = str(_decode(f.attrs.get("error", "")))
                 file_seed = int(_decode(f.attrs.get("seed", -1)))
                 nt = f.dimensions["time"].size
-                missing = [name for name in ANALYSIS_NAMES if name not in f.variables]
+                names = ANALYSIS_NAMES_2D if int(_decode(f.attrs.get("dims", 1))) == 2 else ANALYSIS_NAMES
+                missing = [name for name in names if name not in f.variables]
         except Exception as exc:  # noqa: BLE001 - any failure to read means "redo"
             return RunState("corrupt", f"{path.name} does not open: {type(exc).__name__}: {exc}", size)
         if status not in _DONE:
@@ -138,6 +152,28 @@ class _SweepRun(Simulation):
         attrs = super()._attrs(status, stats, message)
         attrs.update(self.sweep_attrs)
         return attrs
+
+
+def _sweep_run_2d(parameters: dict[str, Any], *, sweep_attrs: dict[str, Any], **kwargs: Any) -> Any:
+    """A :class:`~gelphase.twod.Simulation2D` whose output file also records its place in the sweep."""
+    from ..twod.simulation import Simulation2D
+
+    class _SweepRun2D(Simulation2D):
+        def _attrs(self, status: str, stats: Any, message: str = "") -> dict[str, Any]:
+            attrs = super()._attrs(status, stats, message)
+            attrs.update(sweep_attrs)
+            return attrs
+
+    return _SweepRun2D(Parameters.from_dict(parameters), **kwargs)
+
+
+def make_run(task: RunTask, **kwargs: Any) -> Any:
+    """The simulation of one task (1D or 2D), with ``kwargs`` (``output``, ...) added."""
+    if is_2d(task.simulation):
+        return _sweep_run_2d(task.parameters, seed=task.seed, progress=False,
+                             sweep_attrs=task.attrs, **kwargs, **task.simulation)
+    return _SweepRun(Parameters.from_dict(task.parameters), seed=task.seed, progress=False,
+                     sweep_attrs=task.attrs, **kwargs, **task.simulation)
 
 
 @contextlib.contextmanager
@@ -198,7 +234,7 @@ def _remove_leftovers(output: Path) -> None:
     output.with_name(output.name + ".tmp").unlink(missing_ok=True)
 
 
-def _same_config(parts: RunDirectory, sim: Simulation) -> bool:
+def _same_config(parts: RunDirectory, sim: Any) -> bool:
     try:
         return parts.config() == json.loads(json.dumps(sim.config()))
     except Exception:  # noqa: BLE001 - unreadable configuration: start afresh
@@ -234,10 +270,7 @@ def run_one(task: RunTask) -> dict[str, Any]:
                 _log(output, "corrupt", state.message)
                 output.unlink()
             output.with_name(output.name + ".tmp").unlink(missing_ok=True)
-            sim = _SweepRun(
-                Parameters.from_dict(task.parameters), output=output, seed=task.seed,
-                progress=False, sweep_attrs=task.attrs, **task.simulation,
-            )
+            sim = make_run(task, output=output)
             parts = RunDirectory(output)
             resume = parts.exists() and _same_config(parts, sim) and parts.read_checkpoint() is not None
             if parts.path.exists() and not resume:

@@ -29,7 +29,8 @@ Sweep file (TOML)::
     [initial]
     noise = 1e-3
 
-    [solver]                      # as in a run file
+    [solver]                      # as in a run file (a sweep over 2D runs: [grid] L = [L1, L2],
+                                  # base = ...; [parameters] stress = "variational")
     name = "bdf"
     rtol = 1e-6
     atol = 1e-8
@@ -64,7 +65,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from ..config import GridConfig, SolverConfig
+from ..config import GridConfig, SolverConfig, check_dimensions
 from ..parameters import ParameterError, Parameters, numeric_parameters, parameter_specs
 from ..simulation import default_output_times
 from .run import RunTask
@@ -298,6 +299,7 @@ class SweepSpec(_Strict):
                 where = ", ".join(f"{a.key} = {_format_value(v)}" for a, v in zip(axes, values))
                 table = "[parameters]" if not axes else f"[axes] point ({where}):"
                 raise ParameterError(f"{table} {exc}") from None
+        check_dimensions(self.grid, self.solver, self.time.field_times)
         times = self.output_times()
         if isinstance(self.time.field_times, list):
             for t in self.time.field_times:
@@ -376,10 +378,29 @@ class SweepSpec(_Strict):
             out.append(SweepPoint(tuple(index), coords, params, point_id(params)))
         return out
 
+    @property
+    def dims(self) -> int:
+        """1, or 2 for a sweep over 2D runs (``[grid] L = [L1, L2]``)."""
+        return self.grid.dims
+
     def simulation_kwargs(self) -> dict[str, Any]:
-        """Keyword arguments of :class:`gelphase.Simulation` shared by every run."""
+        """Keyword arguments of :class:`gelphase.Simulation` shared by every run (of
+        :class:`gelphase.twod.Simulation2D` for a sweep over 2D runs)."""
         times = self.output_times()
         ft = self.time.field_times
+        if self.dims == 2:
+            return dict(
+                L=list(self.grid.L),
+                dx=list(self.grid.dx) if isinstance(self.grid.dx, tuple) else self.grid.dx,
+                base=self.grid.base or "isotropic",
+                times=times.tolist(),
+                noise=self.initial.noise,
+                solver="krylov_ndf",
+                rtol=self.solver.rtol,
+                atol=self.solver.atol,
+                solver_options=dict(self.solver.options),
+                checkpoint_interval=self.solver.checkpoint_interval,
+            )
         return dict(
             L=self.grid.L,
             dx=self.grid.dx,

@@ -222,7 +222,8 @@ class Simulation2D:
         self.base = check_base(base)
         from ..simulation import Simulation
 
-        self.times = Simulation._validate_times(times, t_end)
+        # (np.unique: default_output_times repeats t_end when t_end <= 1)
+        self.times = np.unique(Simulation._validate_times(times, t_end))
         self.t_end = float(self.times[-1])
         for name, value in (("rtol", rtol), ("atol", atol)):
             if isinstance(value, bool) or not (isinstance(value, (int, float))
