@@ -9,7 +9,7 @@ Interval, array values, checks and output layout are those of :mod:`gelphase.obs
 Built-in diagnostics (``dA = h1 h2`` the reference area of a grid cell):
 
 ``free_energy``
-    :math:`\Psi_h` of the discrete state (:meth:`Discretisation2D.free_energy`);
+    :math:`\Psi_h` of the discrete state (:meth:`~gelphase.twod.discretisation.Discretisation2D.free_energy`);
 ``solvent_volume``
     :math:`\sum(J - \phi_0)\,\Delta A`, constant to round-off (the discrete null Lagrangian);
 ``network_mass``
