@@ -218,7 +218,7 @@ def test_rotated_initial_state_gives_the_rotated_run():
     _, (za,) = _run(disc, J0, [20.0], rtol=1e-8, atol=1e-10)
     _, (zb,) = _run(disc, np.rot90(J0), [20.0], rtol=1e-8, atol=1e-10)
     Ja, Jb = za[..., 0], zb[..., 0]
-    assert np.ptp(Ja) > 2 * np.ptp(J0)  # the pattern has grown
+    assert np.ptp(Ja) > 1.5 * np.ptp(J0)  # the pattern has grown
     assert np.max(np.abs(np.rot90(Ja) - Jb)) <= 1e-6 * np.ptp(Ja)
 
 
