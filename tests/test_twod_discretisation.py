@@ -209,16 +209,21 @@ def test_checkpoint_restore_is_bit_identical():
 
 
 def test_rotated_initial_state_gives_the_rotated_run():
-    params = dict(phi_mean=0.4, chi=2.7, G=0.05, K=0.05, ell=1.0)
+    """On a square isotropic cell the scheme commutes with a 90-degree rotation. (This check
+    found that NDF orders 3-5 amplify round-off on the 2D DAE: with them the two runs part
+    like exp(t); the default order 2 is A-stable.)"""
+    params = dict(phi_mean=0.4, chi=3.0, G=0.05, K=0.05, ell=1.0)
     grid = ReferenceGrid(8.0, 8.0, 16, 16, ell=1.0)
     disc = Discretisation2D(params, grid, "isotropic")
-    rng = np.random.default_rng(6)
-    J0 = disc.J_mean * (1 + 0.02 * rng.standard_normal(grid.shape))
+    X1, X2 = grid.coordinates()
+    k = 2 * np.pi / 8.0
+    J0 = disc.J_mean * (1 + 0.01 * (np.cos(2 * k * X1 + 0.4) + 0.7 * np.cos(k * (X1 + 2 * X2) + 1.1)
+                                    + 0.5 * np.sin(k * X2)))
     J0 += disc.J_mean - J0.mean()
-    _, (za,) = _run(disc, J0, [20.0], rtol=1e-8, atol=1e-10)
-    _, (zb,) = _run(disc, np.rot90(J0), [20.0], rtol=1e-8, atol=1e-10)
+    _, (za,) = _run(disc, J0, [40.0], rtol=1e-7, atol=1e-9)
+    _, (zb,) = _run(disc, np.rot90(J0), [40.0], rtol=1e-7, atol=1e-9)
     Ja, Jb = za[..., 0], zb[..., 0]
-    assert np.ptp(Ja) > 1.5 * np.ptp(J0)  # the pattern has grown
+    assert np.ptp(Ja) > 3 * np.ptp(J0)  # the pattern has grown
     assert np.max(np.abs(np.rot90(Ja) - Jb)) <= 1e-6 * np.ptp(Ja)
 
 
@@ -274,10 +279,12 @@ def test_confined_x2_independent_run_reduces_to_the_1d_model():
     J2 = z[..., 0]
     assert np.max(np.abs(J2 - J2[:, :1])) == 0.0  # stays X2-independent
     assert np.max(np.abs(z[..., 2] - z[0, 0, 2])) <= 1e-12  # no shear: u2 uniform
-    assert np.ptp(J2) > 1.2 * np.ptp(J_ref(grid.X))  # the profile has evolved
+    change = np.max(np.abs(J2[:, 0] - J_ref(grid.X)))
+    assert change > 0.05 * np.ptp(J2)  # the profile has evolved
     errors = [np.max(np.abs(_one_d_on_reference_grid(dx, T, L1, grid.X) - J2[:, 0]))
               for dx in (0.5, 0.25, 0.125)]
     assert errors[-1] < 1e-5
+    assert change > 1e3 * errors[-1]
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert np.all((orders > 1.8) & (orders < 2.2)), orders
 
@@ -305,3 +312,14 @@ def test_bad_input_is_rejected_with_clear_messages():
     with pytest.raises(ParameterError, match=r"N1 = 16.5 is not an integer"):
         ReferenceGrid(8.0, 8.0, 16.5, 16)
     assert grid_from_spacing((10.0, 6.0), 0.5, 1.0).shape == (20, 12)
+
+
+def test_couple_modulus_reaches_the_run_and_its_files(tmp_path):
+    from gelphase.twod import simulate
+
+    params = dict(phi_mean=0.4, chi=3.0, G=0.05, K=0.05, ell=1.0)
+    ds = simulate(params, L=(4.0, 4.0), dx=0.5, times=[0.0, 1.0], couple_modulus=0.25,
+                  output=tmp_path / "run.nc", progress=False)
+    assert ds.attrs["couple_modulus"] == 0.25
+    with pytest.raises(ParameterError, match="couple_modulus = -2.0 is out of range"):
+        simulate(params, L=(4.0, 4.0), dx=0.5, times=[0.0, 1.0], couple_modulus=-2.0)

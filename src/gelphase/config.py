@@ -14,6 +14,7 @@ A run file has the tables ``[parameters]`` (the fields of :class:`~gelphase.Para
     L = 1000.0             # a 2D run: L = [L1, L2], the reference cell (docs/twod.md)
     dx = 0.5               # 2D: one spacing or [dx1, dx2]
     # base = "isotropic"   # 2D only: the mean deformation, "isotropic" or "confined"
+    # couple_modulus = 1.0 # 2D only: network rotation-gradient modulus (docs/model2d.md s. 9)
 
     [time]
     t_end = 1e5
@@ -101,6 +102,8 @@ class GridConfig(_Strict):
     L: Any = Field(description="domain length, or the reference cell [L1, L2] of a 2D run")
     dx: Any = Field(0.5, description="grid spacing (a pair [dx1, dx2] allowed in 2D)")
     base: Any = Field(None, description="2D base state: 'isotropic' or 'confined'")
+    couple_modulus: Any = Field(None, description="2D only: couple-stress modulus of the network "
+                                "rotation gradient (docs/model2d.md section 9; default 1)")
 
     @field_validator("L", mode="before")
     @classmethod
@@ -134,6 +137,11 @@ class GridConfig(_Strict):
                 raise _grid_error(
                     f"[grid] base = {self.base!r} is a setting of 2D runs: give L = [L1, L2], "
                     "or drop base for a 1D run"
+                )
+            if self.couple_modulus is not None:
+                raise _grid_error(
+                    f"[grid] couple_modulus = {self.couple_modulus!r} is a setting of 2D runs: "
+                    "give L = [L1, L2], or drop couple_modulus for a 1D run"
                 )
         return self
 
@@ -293,6 +301,8 @@ class RunConfig(_Strict):
                 L=self.grid.L,
                 dx=self.grid.dx,
                 base=self.grid.base or "isotropic",
+                **({} if self.grid.couple_modulus is None
+                   else {"couple_modulus": self.grid.couple_modulus}),
                 t_end=t.t_end,
                 times=times,
                 seed=self.initial.seed,

@@ -43,6 +43,10 @@ from .krylov import gmres
 
 __all__ = ["KrylovNDF", "KrylovStats", "ConsistencyError", "consistent_state"]
 
+#: highest order by default: NDF2 is A-stable; orders 3-5 are not, and on this DAE they amplify
+#: round-off (tests/test_twod_discretisation.py, the rotation symmetry: a 90-degree rotated run
+#: departs from the rotated run like exp(t) with orders up to 5, stays at 1e-9 with order 2)
+DEFAULT_MAX_ORDER = 2
 #: relative GMRES tolerance of the Newton corrections in a step
 STEP_KRYLOV_RTOL = 1e-4
 #: ... and of the consistent-state solves (initial state, outputs)
@@ -55,7 +59,7 @@ CONSISTENT_FORCE_TOL = 1e-10
 #: accepted only when its correction is below newton_tol / rate)
 MIN_CARRIED_RATE = 0.2
 #: largest GMRES iteration count per solve
-KRYLOV_MAXITER = 150
+KRYLOV_MAXITER = 300
 
 
 class ConsistencyError(RuntimeError):
@@ -154,8 +158,13 @@ class KrylovNDF:
         Consistent initial state ``(J, u1, u2, p)`` (:func:`consistent_state`).
     rtol, atol : float
         Tolerances of the local error test on ``J``.
-    max_step, first_step, max_order, min_step, newton_tol
+    max_step, first_step, min_step, newton_tol
         As for :class:`gelphase.integrators.bdf.BDFIntegrator`.
+    max_order : int
+        Highest order (1..5; default 2). Orders above 2 are not A-stable, and the linearised 2D
+        DAE about a transient pattern has eigenvalues close to the imaginary axis (the
+        pressure gradient advects perturbations): with orders up to 5 round-off grows like
+        ``exp(t)`` (measured), so the default keeps the A-stable NDF2.
     krylov_rtol : float
         Relative GMRES tolerance of the Newton corrections.
     adaptive_preconditioner : bool
@@ -177,7 +186,7 @@ class KrylovNDF:
         atol: float = 1e-8,
         max_step: float = np.inf,
         first_step: float | None = None,
-        max_order: int = MAX_ORDER,
+        max_order: int = DEFAULT_MAX_ORDER,
         min_step: float = 1e-14,
         newton_tol: float = 0.1,
         krylov_rtol: float = STEP_KRYLOV_RTOL,

@@ -36,7 +36,7 @@ def gmres(
     weights: NDArray,
     *,
     rtol: float = 1e-6,
-    restart: int = 40,
+    restart: int = 80,
     maxiter: int = 200,
 ) -> KrylovResult:
     """Solve ``A x = b`` (arrays of any shape) to ``rtol`` in the scaled preconditioned norm."""

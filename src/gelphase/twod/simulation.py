@@ -48,7 +48,7 @@ from ..io import open_run
 from ..observers import Observer, ObserverError
 from ..parameters import ParameterError, Parameters
 from ..simulation import SimulationError, default_output_times
-from .discretisation import Discretisation2D
+from .discretisation import DEFAULT_COUPLE_MODULUS, Discretisation2D
 from .grid import MIN_POINTS, ReferenceGrid, grid_from_spacing
 from .integrator import ConsistencyError, KrylovNDF, consistent_state
 from .model import check_base, resolve_parameters
@@ -182,6 +182,10 @@ class Simulation2D:
         Show a progress bar (None: only on a terminal).
     observers : sequence of Observer, optional
         User observers; their functions receive an :class:`~gelphase.twod.observers.ObservedState2D`.
+    couple_modulus : float
+        Couple-stress modulus of the network rotation gradient (``docs/model2d.md`` section 9;
+        default 1). It regularises the mechanics at short wavelengths and leaves the 1D
+        reduction and the neo-Hookean growth rates unchanged.
     """
 
     def __init__(
@@ -204,6 +208,7 @@ class Simulation2D:
         checkpoint_interval: float = 60.0,
         progress: bool | None = None,
         observers: Sequence[Observer] | None = None,
+        couple_modulus: float = DEFAULT_COUPLE_MODULUS,
     ) -> None:
         if isinstance(params, Parameters):
             self._param_kind = "Parameters"
@@ -254,7 +259,8 @@ class Simulation2D:
         self.observers = validate_observers_2d(observers)
         values = resolve_parameters(params, {}, base=self.base)  # the 2D rules, named errors
         self.grid: ReferenceGrid = grid_from_spacing(self.L, self.dx, float(values["ell"]))
-        self.disc = Discretisation2D(params, self.grid, self.base)
+        self.disc = Discretisation2D(params, self.grid, self.base, couple_modulus=couple_modulus)
+        self.couple_modulus = self.disc.couple_modulus
         try:
             KrylovNDF(self.disc, 0.0, np.zeros(self.grid.shape + (4,)) + [self.disc.J_mean, 0, 0, 0],
                       **self._integrator_options())
@@ -323,6 +329,7 @@ class Simulation2D:
             "solver": self.solver,
             "solver_options": self.solver_options,
             "checkpoint_interval": self.checkpoint_interval,
+            "couple_modulus": self.couple_modulus,
             "version": __version__,
         }
         if self.observers:
@@ -345,7 +352,8 @@ class Simulation2D:
             rtol=config["rtol"], atol=config["atol"], solver=config["solver"],
             solver_options=config["solver_options"], output=output,
             checkpoint_interval=config["checkpoint_interval"], progress=progress,
-            observers=observers, **extra,
+            observers=observers,
+            couple_modulus=config.get("couple_modulus", DEFAULT_COUPLE_MODULUS), **extra,
         )
 
     @classmethod
@@ -371,6 +379,7 @@ class Simulation2D:
             "dims": 2,
             "base": self.base,
             "Fbar": np.asarray(self.disc.Fbar, dtype=float),
+            "couple_modulus": self.couple_modulus,
             "J_mean": self.disc.J_mean,
             "L1": g.L1,
             "L2": g.L2,

@@ -1,0 +1,145 @@
+"""2D solver benchmarks: cost per step against grid size, and the linear solvers compared.
+
+Part 1 times the pieces of a Newton-Krylov step (residual, Jacobian-vector product, Fourier
+preconditioner) on N x N grids and prints each as a multiple of one ``rfft2`` + ``irfft2``
+pair of the same grid, measured in the same process (machine noise cancels in the ratio).
+
+Part 2 integrates the benchmark case (phi_mean 0.4, chi 3, G = K = 0.05, ell 2, isotropic cell,
+noise 1e-3) from t = 0 to ``--t-end`` on N x N grids with the Fourier preconditioner re-linearised
+per step (``adaptive``, the default) and fixed at the mean state (``mean``), and prints steps,
+Newton and GMRES iterations and wall time, with the ratio of the two. On the smallest grid it
+also solves one Newton system with a dense LU of the assembled Jacobian (the direct solver;
+a pseudo-spectral Jacobian is dense, so no sparse direct solver applies) and reports the time
+against GMRES on the same system.
+
+    python benchmarks/bench_twod.py [--sizes 32 64 128] [--t-end 60]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from gelphase.twod.discretisation import Discretisation2D
+from gelphase.twod.grid import ReferenceGrid
+from gelphase.twod.integrator import KrylovNDF, _weights, consistent_state
+from gelphase.twod.krylov import gmres
+
+PARAMS = dict(phi_mean=0.4, chi=3.0, G=0.05, K=0.05, ell=2.0)
+
+
+def _best(f, repeat=7, number=5):
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            f()
+        best = min(best, (time.perf_counter() - t0) / number)
+    return best
+
+
+def _setup(n, dx=0.5, seed=0):
+    grid = ReferenceGrid(n * dx, n * dx, n, n, ell=PARAMS["ell"])
+    disc = Discretisation2D(PARAMS, grid, "isotropic")
+    rng = np.random.default_rng(seed)
+    phi = PARAMS["phi_mean"] + 1e-3 * rng.standard_normal(grid.shape)
+    J = disc.phi0 / phi
+    J += disc.J_mean - J.mean()
+    return disc, J
+
+
+def part1(sizes):
+    print("part 1: cost per call, in units of one rfft2 + irfft2 pair of the same grid")
+    print(f"{'N':>5} {'fft pair [ms]':>14} {'residual':>9} {'jvp':>7} {'precond':>8}")
+    for n in sizes:
+        disc, J = _setup(n)
+        rng = np.random.default_rng(1)
+        w = 1e-2 * rng.standard_normal((3, n, n))
+        v = rng.standard_normal((3, n, n))
+        b = disc.project(J)
+        a = rng.standard_normal((n, n))
+        base = _best(lambda: np.fft.irfft2(np.fft.rfft2(a), s=(n, n)))
+        res = _best(lambda: disc.residual(w, b, 0.5))
+        jvp = _best(lambda: disc.jvp(w, v, b, 0.5))
+        pre = _best(lambda: disc.precondition(v, 0.5))
+        print(f"{n:>5} {base * 1e3:>14.3f} {res / base:>9.1f} {jvp / base:>7.1f} {pre / base:>8.1f}")
+
+
+def _integrate(n, t_end, adaptive):
+    disc, J = _setup(n)
+    w = consistent_state(disc, J)
+    z0 = np.empty(disc.shape + (4,))
+    z0[..., 0] = disc.project(disc.fields(w[0], w[1]).J)
+    z0[..., 1:] = np.moveaxis(w, 0, -1)
+    integ = KrylovNDF(disc, 0.0, z0, rtol=1e-5, atol=1e-7, adaptive_preconditioner=adaptive)
+    t0 = time.perf_counter()
+    z = integ.advance(t_end)
+    wall = time.perf_counter() - t0
+    phi = disc.phi0 / disc.fields(z[..., 1], z[..., 2]).J
+    return integ.stats, wall, float(np.ptp(phi))
+
+
+def part2(sizes, t_end):
+    print(f"\npart 2: noise to t = {t_end:g} (isotropic cell, dx = 0.5)")
+    print(f"{'N':>5} {'precond':>9} {'steps':>6} {'newton':>7} {'gmres':>7} {'gmres/newton':>13} "
+          f"{'wall [s]':>9} {'ms/step':>8} {'ptp phi':>8}")
+    for n in sizes:
+        walls = {}
+        for adaptive in (True, False):
+            stats, wall, spread = _integrate(n, t_end, adaptive)
+            name = "adaptive" if adaptive else "mean"
+            walls[name] = wall
+            print(f"{n:>5} {name:>9} {stats.steps:>6} {stats.newton_iterations:>7} "
+                  f"{stats.krylov_iterations:>7} {stats.krylov_iterations / stats.newton_iterations:>13.1f} "
+                  f"{wall:>9.2f} {wall / stats.steps * 1e3:>8.1f} {spread:>8.4f}")
+        print(f"{n:>5} mean / adaptive wall time: {walls['mean'] / walls['adaptive']:.2f}")
+
+
+def part3(n):
+    print(f"\npart 3: one Newton system on {n} x {n} (c = 1, a separating state): GMRES against dense LU")
+    disc, J = _setup(n)
+    rng = np.random.default_rng(2)
+    J = disc.J_mean * (1 + 0.1 * rng.standard_normal(disc.shape))
+    J += disc.J_mean - J.mean()
+    w = consistent_state(disc, J)
+    b = disc.project(J)
+    r = disc.residual(w, b, 1.0)
+    weights = _weights(disc)
+    t0 = time.perf_counter()
+    res = gmres(lambda v: disc.jvp(w, v, b, 1.0), -r, lambda x: disc.precondition(x, 1.0),
+                weights, rtol=1e-8, maxiter=500)
+    t_gmres = time.perf_counter() - t0
+    size = r.size
+    t0 = time.perf_counter()
+    A = np.empty((size, size))
+    for i in range(size):
+        e = np.zeros(size)
+        e[i] = 1.0
+        A[:, i] = disc.jvp(w, e.reshape(r.shape), b, 1.0).ravel()
+    t_assemble = time.perf_counter() - t0
+    # the gauge modes (means, Nyquist lines) are fixed by the least-squares solution
+    t0 = time.perf_counter()
+    x = np.linalg.lstsq(A, -r.ravel(), rcond=1e-12)[0]
+    t_lu = time.perf_counter() - t0
+    diff = np.max(np.abs(disc.jvp(w, res.x, b, 1.0) + r))
+    diff_direct = np.max(np.abs(disc.jvp(w, x.reshape(r.shape), b, 1.0) + r))
+    print(f"  GMRES: {res.iterations} iterations, {t_gmres:.3f} s, residual {diff:.1e}")
+    print(f"  dense: assembly {t_assemble:.2f} s + solve {t_lu:.2f} s, residual {diff_direct:.1e}; "
+          f"dense / GMRES time: {(t_assemble + t_lu) / t_gmres:.0f}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[32, 64, 128])
+    ap.add_argument("--t-end", type=float, default=60.0)
+    ap.add_argument("--direct-size", type=int, default=24)
+    args = ap.parse_args()
+    part1(args.sizes)
+    part2(args.sizes, args.t_end)
+    part3(args.direct_size)
+
+
+if __name__ == "__main__":
+    main()
