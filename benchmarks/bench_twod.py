@@ -12,7 +12,10 @@ also solves one Newton system with a dense LU of the assembled Jacobian (the dir
 a pseudo-spectral Jacobian is dense, so no sparse direct solver applies) and reports the time
 against GMRES on the same system.
 
-    python benchmarks/bench_twod.py [--sizes 32 64 128] [--t-end 60]
+Part 4 runs the case to a separated state (``--separated-time``, default 300) and counts GMRES
+iterations of one Newton system there for both preconditioners and three step coefficients.
+
+    python benchmarks/bench_twod.py [--sizes 32 64 128] [--t-end 60] [--parts 1 2 3 4]
 """
 
 from __future__ import annotations
@@ -130,15 +133,57 @@ def part3(n):
           f"dense / GMRES time: {(t_assemble + t_lu) / t_gmres:.0f}")
 
 
+def part4(n, t_sep):
+    print(f"\npart 4: GMRES iterations in a separated state ({n} x {n}, the case run to t = {t_sep:g})")
+    disc, J = _setup(n)
+    w = consistent_state(disc, J)
+    z0 = np.empty(disc.shape + (4,))
+    z0[..., 0] = disc.project(disc.fields(w[0], w[1]).J)
+    z0[..., 1:] = np.moveaxis(w, 0, -1)
+    integ = KrylovNDF(disc, 0.0, z0, rtol=1e-5, atol=1e-7)
+    integ.advance(t_sep)
+    z = integ.z.reshape(disc.shape + (4,))
+    w = np.moveaxis(z[..., 1:], -1, 0).copy()
+    b = z[..., 0].copy()
+    s = disc.fields(w[0], w[1])
+    print(f"  phi from {s.phi.min():.3f} to {s.phi.max():.3f}; step size h = {integ.h:.3g}")
+    weights = _weights(disc)
+    rng = np.random.default_rng(0)
+    mean_state = disc.preconditioner_coefficients
+    print(f"{'c':>10} {'effective-state':>16} {'mean-state':>11}")
+    for c in (0.0, integ.h, 10 * integ.h):
+        rhs = disc.residual(w, b, c) + 1e-3 * disc.project(rng.standard_normal((3, n, n)))
+        counts = []
+        for adaptive in (True, False):
+            if adaptive:
+                disc.adapt_preconditioner(s)
+            else:
+                pb = disc.phi_mean
+                disc.preconditioner_coefficients = (1 / pb + 1 / (1 - pb) - 2 * disc.chi, 1 - pb)
+            res = gmres(lambda v: disc.jvp(w, v, b, c), rhs, lambda x: disc.precondition(x, c),
+                        weights, rtol=1e-6, maxiter=800, restart=800)
+            counts.append(res.iterations if res.converged else -1)
+        print(f"{c:>10.3g} {counts[0]:>16} {counts[1]:>11}")
+    disc.preconditioner_coefficients = mean_state
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[32, 64, 128])
     ap.add_argument("--t-end", type=float, default=60.0)
     ap.add_argument("--direct-size", type=int, default=24)
+    ap.add_argument("--separated-size", type=int, default=32)
+    ap.add_argument("--separated-time", type=float, default=300.0)
+    ap.add_argument("--parts", type=int, nargs="+", default=[1, 2, 3, 4])
     args = ap.parse_args()
-    part1(args.sizes)
-    part2(args.sizes, args.t_end)
-    part3(args.direct_size)
+    if 1 in args.parts:
+        part1(args.sizes)
+    if 2 in args.parts:
+        part2(args.sizes, args.t_end)
+    if 3 in args.parts:
+        part3(args.direct_size)
+    if 4 in args.parts:
+        part4(args.separated_size, args.separated_time)
 
 
 if __name__ == "__main__":
