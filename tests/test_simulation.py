@@ -259,3 +259,13 @@ def test_bdf_and_sundials_ida_agree(ell, rtol):
         assert np.max(np.abs(ds.phi.values[-1] - ref.phi.values[-1])) < 100 * rtol
     assert np.max(np.abs(ours.phi.values[-1] - ida.phi.values[-1])) < 100 * rtol
     assert ida.attrs["solver"] == "ida" and ida.attrs["stats_steps"] > 0
+
+
+def test_default_output_times_never_repeat_a_time():
+    from gelphase.simulation import default_output_times
+
+    for t_end in (0.3, 1.0, 1.5, 10.0, 1e5):
+        times = default_output_times(t_end)
+        assert times[0] == 0.0 and times[-1] == pytest.approx(t_end)
+        assert np.all(np.diff(times) > 0), (t_end, times)
+    assert default_output_times(1.0).tolist() == [0.0, 1.0]

@@ -81,7 +81,8 @@ def default_output_times(t_end: float, per_decade: int = 10, t_first: float = 1.
     """``t = 0`` plus log-spaced times from ``t_first`` to ``t_end`` (``per_decade`` per decade)."""
     if not t_end > 0:
         raise ParameterError(f"t_end = {t_end} is out of range: t_end must be > 0")
-    t_first = min(t_first, t_end)
+    if t_end <= t_first:
+        return np.array([0.0, float(t_end)])  # one decade or less: no repeated time
     n = max(1, int(math.ceil(per_decade * math.log10(t_end / t_first) - 1e-9)))
     return np.concatenate([[0.0], np.logspace(math.log10(t_first), math.log10(t_end), n + 1)])
 
