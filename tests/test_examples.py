@@ -26,3 +26,11 @@ def test_quickstart_command_line(examples_dir):
     proc = subprocess.run([sys.executable, str(examples_dir / "quickstart.py"), "--L", "40", "--t-end", "100"],
                           capture_output=True, text=True, check=True)
     assert proc.stdout.count("droplets") == 3
+
+
+def test_twod_run_file_is_valid(examples_dir):
+    cfg = load_run_config(examples_dir / "twod_spinodal.toml")
+    assert cfg.dims == 2
+    kwargs = cfg.simulation_kwargs()
+    assert kwargs["L"] == (16.0, 16.0) and kwargs["base"] == "isotropic"
+    assert kwargs["couple_modulus"] == 1.0
