@@ -92,7 +92,7 @@ def test_discrete_growth_rates_equal_the_2d_dispersion_relation(law, base):
     """Several |K| and directions (axes and oblique): the discrete growth rate of every resolved
     grid mode equals the continuous one exactly (a pseudo-spectral scheme has no
     discretisation error on a single Fourier mode: the order of convergence is infinite)."""
-    eta = 0.0 if law["rheology"] == "gent" else 0.7  # the rotation gradient changes Gent obliques
+    eta = 0.7
     disc = _disc(law, base, eta=eta, shape=(24, 20), L=(30.0, 25.0))
     params = {k: v for k, v in disc.values.items() if not (isinstance(v, float) and np.isnan(v))}
     ops = disc.grid.operators("real")
@@ -100,8 +100,26 @@ def test_discrete_growth_rates_equal_the_2d_dispersion_relation(law, base):
         K1 = float(np.broadcast_to(ops["K1"], ops["E"].shape)[m1, m2])
         K2 = float(np.broadcast_to(ops["K2"], ops["E"].shape)[m1, m2])
         s_discrete = _discrete_growth_rates(disc, m1, m2)
-        s_exact = float(st2.growth_rate_wavevector(K1, K2, params, base=base))
+        s_exact = float(st2.growth_rate_wavevector(K1, K2, params, base=base, couple_modulus=eta))
         assert s_discrete == pytest.approx(s_exact, rel=1e-10, abs=1e-14), (m1, m2)
+
+
+def test_couple_modulus_changes_only_gent_oblique_growth_rates_in_the_stability_analysis():
+    p = dict(phi_mean=0.4, chi=3.0, G=0.05, K=0.03, ell=1.3, rheology="gent", Jm=20.0)
+    K1, K2 = 0.8, 0.5
+    for base in BASES:
+        nh = {**p, "rheology": "neo-hookean"}
+        nh.pop("Jm")
+        a = st2.growth_rate_wavevector(K1, K2, nh, base=base)
+        b = st2.growth_rate_wavevector(K1, K2, nh, base=base, couple_modulus=3.0)
+        assert b == pytest.approx(a, rel=1e-13)
+        axis = st2.growth_rate_wavevector(K1, 0.0, p, base=base, couple_modulus=3.0)
+        assert axis == pytest.approx(st2.growth_rate_wavevector(K1, 0.0, p, base=base), rel=1e-13)
+    oblique = [st2.growth_rate_wavevector(K1, K2, p, base="confined", couple_modulus=eta)
+               for eta in (0.0, 3.0)]
+    assert abs(oblique[1] - oblique[0]) > 1e-6 * abs(oblique[0])
+    with pytest.raises(ParameterError, match="couple_modulus = -1 is out of range"):
+        st2.growth_rate_wavevector(K1, K2, p, base="confined", couple_modulus=-1)
 
 
 def test_rotation_gradient_leaves_neo_hookean_growth_rates_unchanged():

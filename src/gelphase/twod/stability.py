@@ -78,6 +78,9 @@ Every function takes the parameters like :mod:`gelphase.stability` (a
 :class:`~gelphase.Parameters` object, a mapping or keyword arguments, arrays broadcast), checked
 by :func:`gelphase.twod.model.resolve_parameters`: flux ``"A"``, stress ``"variational"`` (the
 default when not given), a law with a 2D form. ``base`` is ``"isotropic"`` or ``"confined"``.
+``couple_modulus`` (default 0) adds the network rotation gradient of ``docs/model2d.md``
+section 9 (the 2D solver's default is 1); it changes only Gent growth rates along oblique
+directions of the confined state.
 """
 
 from __future__ import annotations
@@ -149,6 +152,7 @@ class _Mode:
     ell2: NDArray
     e: dict  # derivatives of the law's non-local energy at the base state
     chi: NDArray | None
+    eta: float = 0.0  # couple-stress modulus of the network rotation gradient (model2d s. 9)
 
     @property
     def Df(self) -> NDArray:
@@ -157,14 +161,14 @@ class _Mode:
     def take(self, sel: NDArray) -> "_Mode":
         return _Mode(self.pb[sel], self.Jb[sel], self.fh[sel], self.lam2[sel], self.tau2[sel],
                      self.ell2[sel], {n: x[sel] for n, x in self.e.items()},
-                     None if self.chi is None else self.chi[sel])
+                     None if self.chi is None else self.chi[sel], self.eta)
 
     def column(self) -> "_Mode":
         """Coefficients as column vectors, to broadcast against a grid in u."""
         c = lambda x: x[:, None]  # noqa: E731
         return _Mode(c(self.pb), c(self.Jb), c(self.fh), c(self.lam2), c(self.tau2),
                      c(self.ell2), {n: c(x) for n, x in self.e.items()},
-                     None if self.chi is None else c(self.chi))
+                     None if self.chi is None else c(self.chi), self.eta)
 
 
 _E_NAMES = ("ec", "ey", "eJJ", "eJJt", "eJtJt", "ecc", "ecy", "eyy", "ecJ", "ecJt", "eyJ", "eyJt")
@@ -197,6 +201,8 @@ def _law_derivatives(v: dict, base: str) -> dict:
 def _setup(params, kwargs, base, d1, d2, required) -> tuple[tuple[int, ...], _Mode]:
     """Resolve the parameters and the direction; flat arrays of one common shape."""
     base = check_base(base)
+    kwargs = dict(kwargs)
+    eta = _couple_modulus(kwargs.pop("couple_modulus", 0.0))
     v = resolve_parameters(params, kwargs, base=base, required=required)
     pb, phi0 = v["phi_mean"], v["phi0"]
     Jb = phi0 / pb
@@ -214,14 +220,30 @@ def _setup(params, kwargs, base, d1, d2, required) -> tuple[tuple[int, ...], _Mo
     mode = _Mode(
         pb=pbf, Jb=flat(Jb), fh=1.0 / pbf + 1.0 / (1.0 - pbf), lam2=flat(lam2), tau2=flat(tau2),
         ell2=flat(v["ell"]) ** 2, e={n: flat(x) for n, x in e.items()},
-        chi=None if chi is None else flat(chi),
+        chi=None if chi is None else flat(chi), eta=eta,
     )
     return shape, mode
 
 
+def _couple_modulus(value: Any) -> float:
+    """The couple-stress modulus ``eta >= 0`` (``ParameterError`` otherwise)."""
+    try:
+        eta = float(value)
+    except (TypeError, ValueError):
+        eta = np.nan
+    if not (np.isfinite(eta) and eta >= 0.0):
+        raise ParameterError(
+            f"couple_modulus = {value!r} is out of range: it must be a finite number >= 0"
+        )
+    return eta
+
+
 # ---------------------------------------------------------------------- the bracket T(u)
-def _parts(E, m: _Mode):
-    """Per-u pieces of H in the (k, t) basis: H_kk/u - mixing, H_kt/u, H_tt/u."""
+def _parts(E, m: _Mode, u):
+    """Per-u pieces of H in the (k, t) basis: H_kk/u - mixing, H_kt/u, H_tt/u (lab ``u = |k|^2``).
+
+    The network rotation gradient adds ``eta |K|^2 |k|^2 / 4`` to ``H_tt`` only
+    (docs/model2d.md section 9)."""
     e, lam2, Jb = m.e, m.lam2, m.Jb
     alpha = Jb * Jb * (e["eJJ"] + E * (2.0 * e["eJJt"] + E * e["eJtJt"]))
     b = 2.0 * lam2 * E * (e["ec"] + E * e["ey"])
@@ -230,14 +252,14 @@ def _parts(E, m: _Mode):
                 + 2.0 * e["eyJt"] * E * E)
     kk = alpha + b + lam2 * (lam2 * aww + 2.0 * awk)
     kt2 = m.tau2 * lam2 * (lam2 * aww + awk) ** 2
-    tt = b + lam2 * m.tau2 * aww
+    tt = b + lam2 * m.tau2 * aww + 0.25 * m.eta * lam2 * u
     return kk, kt2, tt
 
 
 def _T(u, m: _Mode):
     """T(u) of s = C u [Delta f - u - T/pb^2]; u may be complex (complex-step derivatives)."""
     E = 1.0 / (1.0 + m.ell2 * m.lam2 * u)
-    kk, kt2, tt = _parts(E, m)
+    kk, kt2, tt = _parts(E, m, u)
     nonzero = tt != 0
     schur = np.where(nonzero, kt2 / np.where(nonzero, tt, 1.0), 0.0)
     return (kk - schur) / m.Jb
@@ -307,6 +329,8 @@ def mode_matrices(
     K1 = np.asarray(K1, dtype=float)
     K2 = np.asarray(K2, dtype=float)
     base = check_base(base)
+    kwargs = dict(kwargs)
+    eta = _couple_modulus(kwargs.pop("couple_modulus", 0.0))
     v = resolve_parameters(params, kwargs, base=base)
     pb = v["phi_mean"]
     Jb = v["phi0"] / pb
@@ -327,8 +351,9 @@ def mode_matrices(
     w = np.stack(np.broadcast_arrays(w1, w2), axis=-1)
     outer = lambda p, q: p[..., :, None] * q[..., None, :]  # noqa: E731
     ex = lambda x: np.asarray(x)[..., None, None]  # noqa: E731
+    kperp = np.stack(np.broadcast_arrays(-k2, k1), axis=-1)
     H = (ex(alpha) * outer(k, k) + ex(beta) * np.eye(2) + ex(aww) * outer(w, w)
-         + ex(awk) * (outer(w, k) + outer(k, w)))
+         + ex(awk) * (outer(w, k) + outer(k, w)) + ex(0.25 * eta * KK) * outer(kperp, kperp))
     with np.errstate(invalid="ignore", divide="ignore"):
         khat = k / np.sqrt(u)[..., None]
     D = ex(Jb / (1.0 - pb)) * outer(khat, khat)
@@ -418,7 +443,7 @@ def transverse_stiffness(
         m = m.take(idx)
     KK = np.broadcast_to(Kmag, full).ravel() ** 2
     E = 1.0 / (1.0 + m.ell2 * KK)
-    _, _, tt = _parts(E, m)
+    _, _, tt = _parts(E, m, KK / m.lam2)
     return _scalarise((KK / m.lam2 * tt).reshape(full))
 
 
