@@ -45,6 +45,7 @@ def _read_run(path: Path, n_times: int, fields: bool):
             "t_reached": float(time[-1]) if nt else np.nan,
             "steps": float(steps[-1]) if nt else np.nan,
             "wall_time": float(_decode(f.attrs.get("stats_wall_time", np.nan))),
+            "fast_forwarded_from": float(_decode(f.attrs.get("fast_forwarded_from", np.nan))),
         }
         final = None
         if fields and nt:
@@ -96,7 +97,8 @@ def collate(
         (sample standard deviation, ddof = 1) and ``v_count`` (number of finite values) over
         the *complete* realisations, NaN-aware (``pattern_length`` is NaN without droplets,
         ``arrest_time`` NaN for a run still coarsening). Per run: ``status`` (0 missing,
-        1 complete, 2 failed), ``seed``, ``t_reached``, ``steps``, ``wall_time``. A tied axis
+        1 complete, 2 failed), ``seed``, ``t_reached``, ``steps``, ``wall_time`` and
+        ``fast_forwarded_from`` (NaN unless the run was fast-forwarded). A tied axis
         ``"G=K"`` is the dimension ``G`` with ``K`` as a coordinate along it. The attribute
         ``sweep`` holds the sweep as JSON.
     """
@@ -126,6 +128,7 @@ def collate(
         "t_reached": np.full(shape, np.nan),
         "steps": np.full(shape, np.nan),
         "wall_time": np.full(shape, np.nan),
+        "fast_forwarded_from": np.full(shape, np.nan),
         "arrest_time": np.full(shape, np.nan),
     }
     finals: dict[str, NDArray] = {}
@@ -148,7 +151,7 @@ def collate(
             for name in ANALYSIS_NAMES:
                 series[name][idx] = values[name]
             per_run["status"][idx] = _STATUS_CODES[scalars["status"]]
-            for name in ("seed", "t_reached", "steps", "wall_time"):
+            for name in ("seed", "t_reached", "steps", "wall_time", "fast_forwarded_from"):
                 per_run[name][idx] = scalars[name]
             if scalars["status"] == "complete":
                 per_run["arrest_time"][idx] = arrest_time(times, values["droplet_count"])
@@ -205,6 +208,8 @@ def collate(
     data_vars["t_reached"] = (run_dims, per_run["t_reached"], {"long_name": "last output time reached"})
     data_vars["steps"] = (run_dims, per_run["steps"], {"long_name": "accepted integrator steps"})
     data_vars["wall_time"] = (run_dims, per_run["wall_time"], {"long_name": "integration wall time (s)"})
+    data_vars["fast_forwarded_from"] = (run_dims, per_run["fast_forwarded_from"], {
+        "long_name": "output time from which the run was fast-forwarded (NaN: integrated to the end)"})
     if finals:
         coords["x"] = x
         for name in ("phi", "sigma"):

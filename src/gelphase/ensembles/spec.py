@@ -34,8 +34,17 @@ Sweep file (TOML)::
     rtol = 1e-6
     atol = 1e-8
     checkpoint_interval = 600.0
+    fast_forward = true           # the default in a sweep (a run file's is false); or a table
+                                  # [solver.fast_forward] of options (gelphase.fastforward)
 
 Every validation error becomes a :class:`~gelphase.ParameterError` naming key, value and range.
+
+Fast-forward. Unlike a single run, a sweep fast-forwards its arrested runs by default
+(:class:`SweepSolver`, ``[solver] fast_forward = true``): a run whose pattern has stopped changing
+and whose nearby steady state is certified linearly stable fills its remaining output times with
+that state (:mod:`gelphase.fastforward`; the run file says so in its attribute
+``fast_forwarded_from``). ``fast_forward = false`` integrates every run to the end. The decision
+depends on the run alone, so the results do not depend on the number of workers either.
 
 Seeds. The initial noise of run ``r`` at a parameter point is drawn with the integer seed
 ``SeedSequence(root, spawn_key=(h1, h2, r)).generate_state(1, uint64)[0] >> 1``, where ``h1, h2``
@@ -62,14 +71,23 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    StrictBool,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from ..config import GridConfig, SolverConfig
 from ..parameters import ParameterError, Parameters, numeric_parameters, parameter_specs
 from ..simulation import default_output_times
 from .run import RunTask
 
-__all__ = ["SweepSpec", "Axis", "SweepPoint", "load_sweep", "parse_sweep", "point_id", "run_seed"]
+__all__ = ["SweepSpec", "SweepSolver", "Axis", "SweepPoint", "load_sweep", "parse_sweep", "point_id",
+           "run_seed"]
 
 _PARAMETER_NAMES = tuple(parameter_specs())
 _NUMERIC_PARAMETERS = numeric_parameters()
@@ -109,6 +127,13 @@ class SweepTime(_Strict):
             f"[time] field_times = {v!r}: give a list of output times at which phi and sigma "
             "are kept (the last output time always is), or \"all\""
         )
+
+
+class SweepSolver(SolverConfig):
+    """The ``[solver]`` table of a sweep: a run file's (:class:`gelphase.config.SolverConfig`),
+    except that ``fast_forward`` defaults to True (arrested runs are fast-forwarded)."""
+
+    fast_forward: StrictBool | dict[str, Any] = True
 
 
 class SweepInitial(_Strict):
@@ -206,7 +231,7 @@ class SweepSpec(_Strict):
     grid: GridConfig
     time: SweepTime
     initial: SweepInitial = SweepInitial()
-    solver: SolverConfig = SolverConfig()
+    solver: SweepSolver = SweepSolver()
 
     # ------------------------------------------------------------------ validation
     @field_validator("axes", mode="before")
@@ -391,6 +416,7 @@ class SweepSpec(_Strict):
             atol=self.solver.atol,
             solver_options=dict(self.solver.options),
             checkpoint_interval=self.solver.checkpoint_interval,
+            fast_forward=self.solver.fast_forward,
         )
 
     def run_settings(self) -> dict[str, Any]:
