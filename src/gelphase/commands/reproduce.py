@@ -28,11 +28,15 @@ def parse_figures(text: str) -> list[int]:
 def add_arguments(p: argparse.ArgumentParser, default_scale: str = "demo",
                   default_output: str = "results/reproduce") -> argparse.ArgumentParser:
     """The options shared by ``reproduce`` and ``demo``."""
-    p.add_argument("--scale", choices=("demo", "medium", "paper"), default=default_scale,
+    p.add_argument("--scale", choices=("demo", "medium", "paper", "paper-slice"),
+                   default=default_scale,
                    help=f"size of the computation (default {default_scale}): demo (< 5 min), "
-                        "medium (< 1 h on 2 cores), paper (the paper's sizes; for a cluster)")
+                        "medium (< 1 h on 2 cores), paper (the paper's sizes; for a cluster), "
+                        "paper-slice (figure 8 at chi = 3 at the paper's sizes, 3 realisations; "
+                        "~1-1.5 h on 2 cores)")
     p.add_argument("--figures", default="all", metavar="LIST",
-                   help="comma-separated figure numbers among 2-9 (default all; 9 is pattern selection)")
+                   help="comma-separated figure numbers among 2-10 (default all those the scale "
+                        "draws; 9 is pattern selection, 10 strain stiffening)")
     p.add_argument("--flux", choices=("A", "B", "both"), default="A",
                    help="flux form(s) simulated (default A, the flux the paper writes; figure 4A "
                         "always shows the stiff network under both)")
@@ -72,8 +76,9 @@ def run(args: argparse.Namespace) -> int:
     from ..reproduce import reproduce
 
     flux = ("A", "B") if args.flux == "both" else (args.flux,)
+    figures = None if args.figures.strip().lower() == "all" else parse_figures(args.figures)
     result = reproduce(
-        args.output, args.scale, figures=parse_figures(args.figures), flux=flux,
+        args.output, args.scale, figures=figures, flux=flux,
         workers=args.workers, scheduler=args.scheduler, serial=args.serial,
         progress=False if args.quiet else None, estimate_only=args.estimate,
     )

@@ -17,6 +17,7 @@ import xarray as xr
 
 from ..ensembles.execute import _available_cores
 from ..parameters import ParameterError
+from .claim import NOT_COMPUTED
 from .claims import evaluate_claims
 from .cost import estimate_cost, format_estimate
 from .report import write_report
@@ -60,7 +61,7 @@ def _save(fig, directory: Path, stem: str, log: Callable[[str], None]) -> str:
 
 
 def reproduce(directory: str | os.PathLike, scale: Scale | str = "demo", *,
-              figures: Sequence[int] = ALL_FIGURES, flux: Sequence[str] = ("A",),
+              figures: Sequence[int] | None = None, flux: Sequence[str] = ("A",),
               workers: int | None = None, scheduler: str | None = None, serial: bool = False,
               progress: bool | None = None, estimate_only: bool = False,
               log: Callable[[str], None] = print) -> dict[str, Any]:
@@ -71,9 +72,9 @@ def reproduce(directory: str | os.PathLike, scale: Scale | str = "demo", *,
     directory : path
         Output directory: figures ``figN_*.png/.pdf``, ``report.md``, ``report.html``, and the
         sweeps under ``data/<scale>/``.
-    scale : Scale or {"demo", "medium", "paper"}
-    figures : sequence of int
-        Figure numbers (2-9).
+    scale : Scale or {"demo", "medium", "paper", "paper-slice"}
+    figures : sequence of int, optional
+        Figure numbers (2-10; default: all those the scale draws, :attr:`Scale.figures`).
     flux : sequence of {"A", "B"}
         Flux forms (figures are written for each).
     workers, scheduler, serial, progress
@@ -99,10 +100,12 @@ def reproduce(directory: str | os.PathLike, scale: Scale | str = "demo", *,
         if scale not in SCALES:
             raise ParameterError(f"scale = {scale!r}: choose one of {', '.join(SCALES)}")
         scale = SCALES[scale]
-    figures = sorted({int(f) for f in figures})
-    bad = [f for f in figures if f not in ALL_FIGURES]
+    allowed = scale.figures or ALL_FIGURES
+    figures = sorted({int(f) for f in (allowed if figures is None else figures)})
+    bad = [f for f in figures if f not in allowed]
     if bad:
-        raise ParameterError(f"figures {bad}: choose among {', '.join(map(str, ALL_FIGURES))}")
+        where = f" (scale {scale.name!r} draws only these)" if scale.figures else ""
+        raise ParameterError(f"figures {bad}: choose among {', '.join(map(str, allowed))}{where}")
     flux = [f for f in ("A", "B") if f in set(flux)]
     if not flux:
         raise ParameterError("flux: choose A, B or both")
@@ -110,7 +113,7 @@ def reproduce(directory: str | os.PathLike, scale: Scale | str = "demo", *,
     out.mkdir(parents=True, exist_ok=True)
     data_dir = out / "data" / scale.name
     all_specs = sweep_specs(scale, flux)
-    specs = {name: all_specs[name] for name in sweeps_for(figures)}
+    specs = {name: all_specs[name] for name in sweeps_for(figures, scale)}
     n_workers = workers or (1 if serial else _available_cores())
     est = estimate_cost(specs, data_dir)
     log(scale.describe())
@@ -173,6 +176,8 @@ def reproduce(directory: str | os.PathLike, scale: Scale | str = "demo", *,
             sections.append(stiffening_section(lengths, bands, spin, flux=f, figure=stem))
 
     claims = evaluate_claims(data, flux=flux, scale=scale.name)
+    if scale.figures:  # a limited scale: only the claims its data decide
+        claims = [c for c in claims if c.verdict != NOT_COMPUTED]
     stats = _run_statistics(collated)
     md, htm = write_report(out, claims, scale=scale, figures=written, flux=flux, extra=stats,
                            sections=sections)

@@ -1,7 +1,10 @@
-"""The reproduction scales: :class:`Scale` and :data:`SCALES` (``demo``, ``medium``, ``paper``).
+"""The reproduction scales: :class:`Scale` and :data:`SCALES` (``demo``, ``medium``, ``paper``,
+``paper-slice``).
 
 Each scale fixes the domain lengths, grid, final time, realisations and the parameter lists of
-every figure; :mod:`~gelphase.reproduce.sweeps` turns a scale into sweeps.
+every figure; :mod:`~gelphase.reproduce.sweeps` turns a scale into sweeps. A scale may be limited
+to some figures and sweeps (:attr:`Scale.figures`, :attr:`Scale.sweeps`): ``paper-slice`` is
+figure 8B at chi = 3 at the paper's sizes, with 3 realisations per modulus.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ class Scale:
     Attributes
     ----------
     name : str
-        ``"demo"``, ``"medium"`` or ``"paper"``.
+        ``"demo"``, ``"medium"``, ``"paper"`` or ``"paper-slice"``.
     L_local, L_nonlocal : float
         Domain lengths of figure 4 (ell = 0) and of figures 6-8 (ell > 0).
     dx : float
@@ -62,6 +65,13 @@ class Scale:
         G = K of its simulations (a subset of ``G_coarsening``).
     stiffening_pattern_G : tuple of float
         G = K of its stable bands and equilibrium periods.
+    figures : tuple of int
+        The figures this scale can draw (empty: all of them); ``reproduce`` draws these by
+        default and refuses others.
+    sweeps : tuple of str
+        The sweeps this scale runs (empty: every sweep its figures need); a figure's other
+        sweeps (e.g. the domain-size and resolution checks of figure 8) are left out, and the
+        claims that need them are reported as not computed.
     """
 
     name: str
@@ -88,9 +98,19 @@ class Scale:
     stiffening_Jm: tuple[float, ...] = ()
     stiffening_G: tuple[float, ...] = ()
     stiffening_pattern_G: tuple[float, ...] = ()
+    figures: tuple[int, ...] = ()
+    sweeps: tuple[str, ...] = ()
 
     def describe(self) -> str:
         """One paragraph listing the sizes."""
+        if self.figures:
+            shown = ", ".join(map(str, self.figures))
+            return (f"scale {self.name!r}: figure{'s' if len(self.figures) > 1 else ''} {shown} "
+                    f"only ({', '.join(self.sweeps) or 'all its sweeps'}), L = "
+                    f"{self.L_nonlocal:g}, dx = {self.dx:g}, t_end = {self.t_end:g}, "
+                    f"{self.realisations} realisations per point, "
+                    f"G = K of figure 8: {', '.join(f'{g:g}' for g in self.G_coarsening)}; "
+                    f"chi: {', '.join(f'{c:g}' for c in self.chi_coarsening)}")
         return (f"scale {self.name!r}: L = {self.L_local:g} (figure 4), {self.L_nonlocal:g} "
                 f"(figures 6-8), dx = {self.dx:g}, t_end = {self.t_end:g}, "
                 f"{self.realisations} realisations per point (checks: {self.check_realisations}), "
@@ -142,3 +162,15 @@ SCALES: dict[str, Scale] = {
         stiffening_pattern_G=(1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3),
     ),
 }
+
+
+#: figure 8B at chi = 3 at the paper's sizes (L = 2e4, t_end = 1e8) for its eight moduli, 3
+#: realisations each: 24 runs, about an hour on 2 cores
+SCALES["paper-slice"] = dataclasses.replace(
+    SCALES["paper"], name="paper-slice", realisations=3, chi_coarsening=(3.0,),
+    figures=(8,), sweeps=("fig8_coarsening",),
+    limits=("the paper's L = 2e4, dx = 0.5 and t_end = 1e8, but figure 8 only, at chi = 3 only, "
+            "with 3 realisations per modulus instead of 100: the standard errors of L_patt rest "
+            "on 3 runs, the checks of domain size and resolution and the chi ordering are not "
+            "computed"),
+)

@@ -27,7 +27,7 @@ from typing import Any
 from .. import ensembles
 from .scales import Scale
 
-__all__ = ["ALL_FIGURES", "ROOT_SEED", "FIGURE_SWEEPS", "sweep_specs", "sweeps_for"]
+__all__ = ["ALL_FIGURES", "ROOT_SEED", "FAST_FORWARD", "FIGURE_SWEEPS", "sweep_specs", "sweeps_for"]
 
 
 #: figure numbers that :func:`reproduce` can write
@@ -36,6 +36,11 @@ ALL_FIGURES: tuple[int, ...] = (2, 3, 4, 5, 6, 7, 8, 9, 10)
 
 #: root seed of every sweep's initial noise
 ROOT_SEED = 2025
+
+
+#: ``[solver] fast_forward`` of every sweep of a reproduction: arrested runs are fast-forwarded
+#: (:mod:`gelphase.fastforward`), with the default options
+FAST_FORWARD = True
 
 
 def _spec(name: str, scale: Scale, parameters: dict[str, Any], axes: dict[str, list[Any]], *,
@@ -49,12 +54,13 @@ def _spec(name: str, scale: Scale, parameters: dict[str, Any], axes: dict[str, l
         "time": {"t_end": float(scale.t_end), "per_decade": scale.per_decade,
                  "field_times": field_times if field_times == "all" else list(field_times)},
         "initial": {"noise": 1e-3},
-        "solver": {"name": "bdf", "checkpoint_interval": 600.0},
+        "solver": {"name": "bdf", "checkpoint_interval": 600.0, "fast_forward": FAST_FORWARD},
     }, source=name)
 
 
 def sweep_specs(scale: Scale, flux: Sequence[str] = ("A",)) -> dict[str, ensembles.SweepSpec]:
-    """Every sweep of a reproduction at ``scale``, by name (see the module docstring).
+    """Every sweep of a reproduction at ``scale``, by name (see the module docstring); only
+    the scale's own sweeps if it limits them (:attr:`Scale.sweeps`).
 
     Parameters
     ----------
@@ -66,7 +72,7 @@ def sweep_specs(scale: Scale, flux: Sequence[str] = ("A",)) -> dict[str, ensembl
     flux = [str(f) for f in flux]
     local = {"chi": 2.5, "ell": 0.0}
     nonlocal_ = {"chi": 3.0, "ell": 2.0}
-    return {
+    specs = {
         "fig4_kymographs": _spec(
             "fig4_kymographs", scale, local,
             {"flux": ["A", "B"], "G=K": list(scale.G_kymograph_local)},
@@ -96,6 +102,9 @@ def sweep_specs(scale: Scale, flux: Sequence[str] = ("A",)) -> dict[str, ensembl
             {"flux": flux, "Jm": list(scale.stiffening_Jm), "G=K": list(scale.stiffening_G)},
             realisations=scale.realisations, L=scale.L_nonlocal),
     }
+    if scale.sweeps:
+        specs = {name: spec for name, spec in specs.items() if name in scale.sweeps}
+    return specs
 
 
 #: sweeps each figure needs (figure 8 also feeds the checks of the report)
@@ -110,9 +119,12 @@ FIGURE_SWEEPS: dict[int, tuple[str, ...]] = {
 }
 
 
-def sweeps_for(figures: Sequence[int]) -> list[str]:
-    """Names of the sweeps needed for ``figures``, in a fixed order."""
+def sweeps_for(figures: Sequence[int], scale: Scale | None = None) -> list[str]:
+    """Names of the sweeps needed for ``figures``, in a fixed order (only those that ``scale``
+    runs, if it limits its sweeps, :attr:`Scale.sweeps`)."""
     wanted = {name for f in figures for name in FIGURE_SWEEPS[int(f)]}
+    if scale is not None and scale.sweeps:
+        wanted &= set(scale.sweeps)
     order = ("fig4_kymographs", "fig4_counts", "fig6_profiles", "fig7_kymographs",
              "fig8_coarsening", "check_domain_size", "check_resolution", "fig10_stiffening")
     return [name for name in order if name in wanted]
