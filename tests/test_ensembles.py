@@ -383,3 +383,60 @@ def test_ensemble_without_axes_and_a_string_axis(tmp_path):
         # the same noise seed is never reused across points
         assert saved.seed.sel(flux="A").item() != saved.seed.sel(flux="B").item()
         assert (saved.status == 1).all()
+
+
+# ----------------------------------------------------------------------------- fast-forward
+# two stiff points on a short domain: most runs arrest and are fast-forwarded before t_end
+ARRESTING = dict(axes={"G=K": [0.05, 0.1]}, grid={"L": 64.0},
+                 time={"t_end": 1e6, "per_decade": 4, "field_times": []}, sweep={"realisations": 2})
+
+
+def _fast_forward_attrs(directory):
+    out = {}
+    for path in sorted(Path(directory).glob("runs/*/r*.nc")):
+        with xr.open_dataset(path, engine="h5netcdf") as run:
+            out[path.relative_to(directory)] = (run.attrs.get("fast_forward_options"),
+                                                run.attrs.get("fast_forwarded_from"))
+    return out
+
+
+def test_sweep_runs_are_fast_forwarded_by_default_and_single_runs_are_not(reference, tmp_path):
+    from gelphase import Simulation
+    from gelphase.config import parse_run_config
+    from gelphase.fastforward import FastForward
+
+    defaults = json.dumps(FastForward().to_dict(), sort_keys=True)
+    # a sweep without [solver] fast_forward: every run carries the default options
+    assert tiny_spec().simulation_kwargs()["fast_forward"] is True
+    attrs = _fast_forward_attrs(reference[0])
+    assert len(attrs) == 6 and all(options == defaults for options, _ in attrs.values())
+    # the sweep's own options reach the runs; false turns it off
+    table = tiny_spec(solver={"fast_forward": {"window": 0.5}})
+    assert all(t.simulation["fast_forward"] == {"window": 0.5} for t in table.tasks(tmp_path))
+    off = tiny_spec(solver={"fast_forward": False}, sweep={"realisations": 1}, axes={"G=K": [0.02]})
+    assert run_sweep(off, tmp_path / "off", serial=True, progress=False).complete == 1
+    assert list(_fast_forward_attrs(tmp_path / "off").values()) == [(None, None)]
+    # a single run (run file or Simulation) integrates to the end unless asked
+    cfg = parse_run_config({"parameters": {"phi_mean": 0.4, "chi": 3.0, "G": 0.01, "K": 0.01,
+                                           "ell": 2.0}, "grid": {"L": 32.0}, "time": {"t_end": 10.0}})
+    assert cfg.simulation_kwargs()["fast_forward"] is False
+    assert Simulation(cfg.params, L=32.0, t_end=10.0).fast_forward is None
+
+
+def test_fast_forwarded_sweep_does_not_depend_on_the_number_of_workers(tmp_path):
+    from distributed import Client
+
+    spec = tiny_spec(**ARRESTING)
+    serial = run_sweep(spec, tmp_path / "serial", serial=True, progress=False)
+    assert serial.complete == 4
+    with local_cluster(2) as cluster, Client(cluster):
+        parallel = run_sweep(spec, tmp_path / "parallel", scheduler=cluster.scheduler_address,
+                             progress=False)
+    assert parallel.complete == 4
+    a, b = _fast_forward_attrs(tmp_path / "serial"), _fast_forward_attrs(tmp_path / "parallel")
+    assert a == b
+    forwarded = [t for _, t in a.values() if t is not None]
+    assert forwarded and all(0 < t < 1e6 for t in forwarded)  # the test exercises the fast-forward
+    ds = comparable(collate(tmp_path / "serial"))
+    xr.testing.assert_identical(ds, comparable(collate(tmp_path / "parallel")))
+    np.testing.assert_array_equal(np.isfinite(ds.fast_forwarded_from).sum(), len(forwarded))

@@ -455,3 +455,94 @@ def test_droplet_onset_time():
     times = np.array([0.0, 1.0, 10.0, 100.0, 1000.0])
     counts = np.array([[0, 0, 0, 5, 3], [0, 0, 0, 0, 0], [0, 2, 4, 4, 4], [0, 0, np.nan, 1, 1]])
     assert list(droplet_onset_time(times, counts)) == [100.0, np.inf, 1.0, 100.0]
+
+
+# ----------------------------------------------------------------------------- paper slice
+PAPER_MODULI = (1e-4, 3e-4, 1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3)
+
+
+def test_every_reproduction_sweep_fast_forwards_arrested_runs():
+    for name in rp.SCALES:
+        for sweep, spec in rp.sweep_specs(rp.SCALES[name], flux=("A", "B")).items():
+            assert spec.solver.fast_forward is True, (name, sweep)
+            assert spec.tasks(".")[0].simulation["fast_forward"] is True
+
+
+def test_paper_slice_is_figure_8_at_chi_3_at_paper_size_with_the_paper_runs():
+    """24 runs: the eight moduli at chi = 3, L = 2e4, dx = 0.5, t_end = 1e8, realisations 0-2
+    of the paper scale's own runs (same points, same seeds)."""
+    scale, paper = rp.SCALES["paper-slice"], rp.SCALES["paper"]
+    specs = rp.sweep_specs(scale, flux=("A",))
+    assert list(specs) == ["fig8_coarsening"] == rp.sweeps_for(scale.figures, scale)
+    assert rp.sweeps_for([8]) != rp.sweeps_for([8], scale)  # the checks are left out
+    spec = specs["fig8_coarsening"]
+    assert (spec.grid.L, spec.grid.dx, spec.time.t_end) == (2e4, 0.5, 1e8)
+    assert spec.axes["chi"] == [3.0] and spec.parameters["ell"] == 2.0
+    np.testing.assert_allclose(spec.axes["G=K"], PAPER_MODULI, rtol=0)
+    assert spec.realisations == 3 and spec.n_runs == 24
+    full = rp.sweep_specs(paper, flux=("A",))["fig8_coarsening"]
+    np.testing.assert_array_equal(spec.output_times(), full.output_times())
+    paper_seeds = {(t.point_id, t.realisation): t.seed for t in full.tasks(".")}
+    assert all(paper_seeds[(t.point_id, t.realisation)] == t.seed for t in spec.tasks("."))
+
+
+def test_paper_slice_estimate_is_the_sum_of_its_runs_and_runs_nothing(tmp_path, capsys):
+    from gelphase.cli import main
+    from gelphase.parameters import ParameterError
+
+    scale = rp.SCALES["paper-slice"]
+    spec = rp.sweep_specs(scale)["fig8_coarsening"]
+    per_run = [rp.run_cost(t.parameters, 2e4, 0.5, 1e8) for t in spec.tasks(".")]
+    result = rp.reproduce(tmp_path / "out", "paper-slice", estimate_only=True, workers=2,
+                          log=lambda m: None)
+    est = result["estimate"]
+    assert est.runs == est.pending == {"fig8_coarsening": 24}
+    assert est.total_core_seconds == pytest.approx(sum(per_run), rel=1e-12)
+    assert est.wall_seconds(2) == pytest.approx(sum(per_run) / 2, rel=1e-12)
+    # the paper scale's figure 8 at chi = 3 costs 100 / 3 times as much
+    paper = rp.sweep_specs(rp.SCALES["paper"])["fig8_coarsening"]
+    at_chi3 = sum(rp.run_cost(t.parameters, 2e4, 0.5, 1e8) for t in paper.tasks(".")
+                  if t.parameters["chi"] == 3.0)
+    assert at_chi3 == pytest.approx(100 / 3 * est.total_core_seconds, rel=1e-12)
+    assert not (tmp_path / "out" / "data" / "paper-slice" / "fig8_coarsening").exists()
+    # only figure 8
+    with pytest.raises(ParameterError, match=r"figures \[4\]: choose among 8 .*paper-slice"):
+        rp.reproduce(tmp_path / "out", "paper-slice", figures=[4, 8], estimate_only=True,
+                     log=lambda m: None)
+    assert main(["reproduce", "--scale", "paper-slice", "--estimate", "--workers", "2",
+                 "-o", str(tmp_path / "cli")]) == 0
+    out = capsys.readouterr().out
+    assert "scale 'paper-slice': figure 8 only" in out
+    assert "total: 24 runs to do" in out and "on 2 worker(s)" in out
+    assert main(["reproduce", "--scale", "paper-slice", "--figures", "9", "--estimate",
+                 "-o", str(tmp_path / "cli")]) == 2
+
+
+def test_a_slice_of_figure_8_reports_lpatt_arrest_and_cost_against_the_smaller_scales(tmp_path):
+    """A scale limited to figure 8 gets a report section: L_patt per modulus at t_end (and at
+    earlier decades), the runs arrested and fast-forwarded, the cost; another scale's figure 8
+    sweep in the same directory becomes a column, and the exponents are compared."""
+    import shutil
+
+    sl = dataclasses.replace(TINY, name="tinyslice", G_coarsening=(0.01, 0.03, 0.1),
+                             figures=(8,), sweeps=("fig8_coarsening",))
+    out = tmp_path / "out"
+    first = rp.reproduce(out, sl, serial=True, progress=False, log=lambda m: None)
+    assert first["estimate"].runs == {"fig8_coarsening": 6}
+    assert sorted(p.name for p in (out / "data" / "tinyslice").iterdir()) == ["fig8_coarsening"]
+    assert first["figures"] == ["fig8_nonlocal_coarsening_A"]
+    assert all(c.verdict != rp.NOT_COMPUTED for c in first["claims"])
+    text = (out / "report.md").read_text()
+    assert "## Slice of figure 8 at L = 50 (chi = 3, flux A)" in text
+    assert "No smaller scale's figure 8 sweep was found" in text
+    assert "of 6 runs" in text and "measured / estimated" in text
+    table = [line for line in text.splitlines() if line.startswith("| 0.0") or line.startswith("| 0.1")]
+    assert len(table) == 3 and all(line.count("/2 |") == 2 for line in table)
+    # another scale's sweep in the same directory: a column and the exponents compared
+    shutil.copytree(out / "data" / "tinyslice", out / "data" / "demo")
+    rp.reproduce(out, sl, serial=True, progress=False, log=lambda m: None)
+    text = (out / "report.md").read_text()
+    assert "| demo (L = 50, t = 300) |" in text
+    assert "domain size at t = 300 (L = 50 -> 50): the exponent agrees within 2 standard errors" in text
+    assert "(difference +0.000" in text
+    assert (out / "report.html").read_text().count("Slice of figure 8") == 1

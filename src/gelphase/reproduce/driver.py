@@ -175,6 +175,14 @@ def reproduce(directory: str | os.PathLike, scale: Scale | str = "demo", *,
             written.append(_save(figure10_stiffening(lengths, bands, spin, flux=f), out, stem, log))
             sections.append(stiffening_section(lengths, bands, spin, flux=f, figure=stem))
 
+    if scale.figures and 8 in figures:  # a slice of figure 8: L_patt against the smaller scales
+        from .slice import other_scales, slice_section
+
+        others = other_scales(out, tuple(n for n in ("demo", "medium") if n != scale.name))
+        for f in flux:
+            sections.append(slice_section(collated["fig8_coarsening"], others, flux=f,
+                                          workers=n_workers))
+
     claims = evaluate_claims(data, flux=flux, scale=scale.name)
     if scale.figures:  # a limited scale: only the claims its data decide
         claims = [c for c in claims if c.verdict != NOT_COMPUTED]
