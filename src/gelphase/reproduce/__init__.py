@@ -28,6 +28,8 @@ The package, one job per module (everything public is re-exported here):
   :mod:`~gelphase.reproduce.checks_numerics`: the claim checks;
 * :mod:`~gelphase.reproduce.claims`: :func:`evaluate_claims`;
 * :mod:`~gelphase.reproduce.report`: :func:`write_report`;
+* :mod:`~gelphase.reproduce.slice`: the report section of a slice of figure 8 (scale
+  ``paper-slice``), :func:`~gelphase.reproduce.slice.slice_section`;
 * :mod:`~gelphase.reproduce.driver`: :func:`reproduce`.
 """
 

@@ -74,7 +74,7 @@ def reproduce(directory: str | os.PathLike, scale: Scale | str = "demo", *,
         sweeps under ``data/<scale>/``.
     scale : Scale or {"demo", "medium", "paper", "paper-slice"}
     figures : sequence of int, optional
-        Figure numbers (2-10; default: all those the scale draws, :attr:`Scale.figures`).
+        Figure numbers (2-10; default: all those the scale draws, ``Scale.figures``).
     flux : sequence of {"A", "B"}
         Flux forms (figures are written for each).
     workers, scheduler, serial, progress

@@ -3,7 +3,7 @@
 
 Each scale fixes the domain lengths, grid, final time, realisations and the parameter lists of
 every figure; :mod:`~gelphase.reproduce.sweeps` turns a scale into sweeps. A scale may be limited
-to some figures and sweeps (:attr:`Scale.figures`, :attr:`Scale.sweeps`): ``paper-slice`` is
+to some figures and sweeps (``Scale.figures``, ``Scale.sweeps``): ``paper-slice`` is
 figure 8B at chi = 3 at the paper's sizes, with 3 realisations per modulus.
 """
 

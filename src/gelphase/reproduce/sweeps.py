@@ -60,7 +60,7 @@ def _spec(name: str, scale: Scale, parameters: dict[str, Any], axes: dict[str, l
 
 def sweep_specs(scale: Scale, flux: Sequence[str] = ("A",)) -> dict[str, ensembles.SweepSpec]:
     """Every sweep of a reproduction at ``scale``, by name (see the module docstring); only
-    the scale's own sweeps if it limits them (:attr:`Scale.sweeps`).
+    the scale's own sweeps if it limits them (``Scale.sweeps``).
 
     Parameters
     ----------
@@ -121,7 +121,7 @@ FIGURE_SWEEPS: dict[int, tuple[str, ...]] = {
 
 def sweeps_for(figures: Sequence[int], scale: Scale | None = None) -> list[str]:
     """Names of the sweeps needed for ``figures``, in a fixed order (only those that ``scale``
-    runs, if it limits its sweeps, :attr:`Scale.sweeps`)."""
+    runs, if it limits its sweeps, ``Scale.sweeps``)."""
     wanted = {name for f in figures for name in FIGURE_SWEEPS[int(f)]}
     if scale is not None and scale.sweeps:
         wanted &= set(scale.sweeps)
