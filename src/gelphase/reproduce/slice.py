@@ -1,6 +1,7 @@
-"""The report section of a paper-size slice of figure 8 (scale ``paper-slice``): L_patt(G) at the
-paper's domain size against the smaller scales, the runs arrested and fast-forwarded, and the
-measured cost against the estimate (:func:`slice_section`).
+"""The report section of a paper-size slice of figure 8 (scale ``paper-slice``,
+:func:`~gelphase.reproduce.slice.slice_section`): L_patt(G) at the paper's domain size against
+the smaller scales, the runs arrested and fast-forwarded, and the measured cost against the
+estimate.
 
 The runs of the slice keep their whole time series, so L_patt at the paper's L = 2e4 is known at
 every output time. Comparing it at t = 1e6 with the demo scale (L = 500, t_end = 1e6) and at
