@@ -499,6 +499,11 @@ def test_paper_slice_estimate_is_the_sum_of_its_runs_and_runs_nothing(tmp_path, 
     assert est.runs == est.pending == {"fig8_coarsening": 24}
     assert est.total_core_seconds == pytest.approx(sum(per_run), rel=1e-12)
     assert est.wall_seconds(2) == pytest.approx(sum(per_run) / 2, rel=1e-12)
+    # the soft networks cost more per run than the stiff ones; G = K = 0.01 costs P1_SECONDS
+    by_G = {t.parameters["G"]: c for t, c in zip(spec.tasks("."), per_run)}
+    assert by_G[1e-4] > by_G[1e-3] > by_G[0.01] > by_G[0.1] > by_G[0.3]
+    assert by_G[0.01] == pytest.approx(rp.P1_SECONDS, rel=0.02)
+    assert by_G[1e-4] / by_G[0.01] == pytest.approx(100 ** rp.G_EXPONENT, rel=1e-12)
     # the paper scale's figure 8 at chi = 3 costs 100 / 3 times as much
     paper = rp.sweep_specs(rp.SCALES["paper"])["fig8_coarsening"]
     at_chi3 = sum(rp.run_cost(t.parameters, 2e4, 0.5, 1e8) for t in paper.tasks(".")

@@ -46,7 +46,16 @@ from .checks_nonlocal import (
 from .checks_numerics import check_domain_size, check_resolution
 from .claim import INCONCLUSIVE, NOT_COMPUTED, NOT_SUPPORTED, PARTLY, SUPPORTED, Claim
 from .claims import evaluate_claims
-from .cost import B1_SECONDS, T_EXPONENT, CostEstimate, estimate_cost, format_estimate, run_cost
+from .cost import (
+    B1_SECONDS,
+    G_EXPONENT,
+    P1_SECONDS,
+    T_EXPONENT,
+    CostEstimate,
+    estimate_cost,
+    format_estimate,
+    run_cost,
+)
 from .driver import reproduce
 from .points import linearly_unstable, point_parameters
 from .report import write_report
@@ -91,6 +100,8 @@ __all__ = [
     "NOT_COMPUTED",
     "B1_SECONDS",
     "T_EXPONENT",
+    "P1_SECONDS",
+    "G_EXPONENT",
     "CostEstimate",
     "run_cost",
     "strict_arrest",

@@ -15,31 +15,47 @@ from typing import Any
 
 from .. import ensembles
 
-__all__ = ["B1_SECONDS", "T_EXPONENT", "run_cost", "CostEstimate", "estimate_cost",
-           "format_estimate"]
+__all__ = ["B1_SECONDS", "P1_SECONDS", "T_EXPONENT", "G_EXPONENT", "run_cost", "CostEstimate",
+           "estimate_cost", "format_estimate"]
 
 
 #: measured cost of reference problem B1 (L = 1000, dx = 0.5, ell = 2, t = 1e5), seconds
 B1_SECONDS = 2.0
 
 
-#: exponent of the growth of the cost with t_end (fits B1 and P1 of benchmarks/RESULTS.md:
-#: P1, L = 2e4 to t = 1e8, takes ~5-10 minutes)
-T_EXPONENT = 0.3
+#: measured cost of one ell = 2 run at the paper's size (L = 2e4, dx = 0.5, t_end = 1e8) at
+#: G = K = 0.01, seconds (benchmarks/RESULTS.md, "Paper-size slice of figure 8")
+P1_SECONDS = 195.0
+
+
+#: exponent of the growth of the cost with t_end: B1 (t = 1e5) scaled to P1 (t = 1e8),
+#: ``B1_SECONDS * 20 * 1000**T_EXPONENT = P1_SECONDS``
+T_EXPONENT = 0.23
+
+
+#: exponent of the stiffness dependence of non-local runs, cost ~ (G / 0.01)**-G_EXPONENT: soft
+#: networks coarsen for longer (fit of the paper-size runs of the eight moduli 1e-4 .. 0.3)
+G_EXPONENT = 0.32
 
 
 def run_cost(params: Mapping[str, Any], L: float, dx: float, t_end: float) -> float:
     """Estimated wall time (s, one core) of one run, scaled from the benchmark problems.
 
-    ``B1_SECONDS * (L / 1000) * (0.5 / dx)**1.5 * (t_end / 1e5)**0.3``, times 0.6 for local
-    elasticity (fewer fields) and 2 for very soft networks (G < 1e-3, long coarsening). For
-    P1 (L = 2e4, t = 1e8) this gives ~5 minutes, the lower end of the measured 5-10 minutes.
+    ``B1_SECONDS * (L / 1000) * (0.5 / dx)**1.5 * (t_end / 1e5)**T_EXPONENT``, times, for
+    non-local elasticity (ell > 0), ``(G / 0.01)**-G_EXPONENT`` (G taken at least 1e-4: soft
+    networks coarsen for longer, 4.4x the cost of G = 0.01 at G = 1e-4, 0.34x at G = 0.3), and for
+    local elasticity (ell = 0) 0.6 (fewer fields) and 2 if G < 1e-3. For P1-like runs (L = 2e4,
+    t = 1e8, G = 0.01) this is ``P1_SECONDS``; costs measured on the shared two-core machine
+    under load are up to 2x higher.
     """
     cost = B1_SECONDS * (L / 1000.0) * (0.5 / dx) ** 1.5 * (max(t_end, 1e3) / 1e5) ** T_EXPONENT
+    G = float(params.get("G", 0.0))
     if float(params.get("ell", 0.0)) == 0.0:
         cost *= 0.6
-    if float(params.get("G", 0.0)) < 1e-3:
-        cost *= 2.0
+        if G < 1e-3:
+            cost *= 2.0
+    else:
+        cost *= (max(G, 1e-4) / 0.01) ** -G_EXPONENT
     return cost
 
 
@@ -100,5 +116,6 @@ def format_estimate(est: CostEstimate, workers: int) -> str:
     lines.append(f"total: {sum(est.pending.values())} runs to do, "
                  f"{_human_time(est.total_core_seconds)} of core time, "
                  f"~{_human_time(est.wall_seconds(workers))} on {workers} worker(s) "
-                 f"(estimated from benchmarks/RESULTS.md: B1 ~{B1_SECONDS:g} s, P1 ~5-10 min)")
+                 f"(estimated from benchmarks/RESULTS.md: B1 ~{B1_SECONDS:g} s, paper-size run at "
+                 f"G = K = 0.01 ~{P1_SECONDS:g} s)")
     return "\n".join(lines)
