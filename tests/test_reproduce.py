@@ -540,7 +540,7 @@ def test_a_slice_of_figure_8_reports_lpatt_arrest_and_cost_against_the_smaller_s
     text = (out / "report.md").read_text()
     assert "## Slice of figure 8 at L = 50 (chi = 3, flux A)" in text
     assert "No smaller scale's figure 8 sweep was found" in text
-    assert "of 6 runs" in text and "measured / estimated" in text
+    assert "of 6 runs" in text and "Cost of the 6 complete runs" in text and "measured / estimated" in text
     table = [line for line in text.splitlines() if line.startswith("| 0.0") or line.startswith("| 0.1")]
     assert len(table) == 3 and all(line.count("/2 |") == 2 for line in table)
     # another scale's sweep in the same directory: a column and the exponents compared

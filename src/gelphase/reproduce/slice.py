@@ -216,10 +216,11 @@ def slice_section(coarsening: xr.Dataset, others: Mapping[str, xr.Dataset] | Non
         paragraphs.append("No smaller scale's figure 8 sweep was found in this output directory "
                           "(run e.g. `gelphase reproduce --scale medium --figures 8 -o DIR`).")
     measured = float(np.nansum(wall[complete]))
-    predicted = float(est.sum() * ds.sizes.get("realisation", 1))
-    text = (f"Cost: {_human_time(measured)} of integration measured (sum of the runs' wall "
-            f"times), against {_human_time(predicted)} estimated by the cost model of "
-            f"`reproduce --estimate` (measured / estimated = {measured / predicted:.2f})")
+    predicted = float(np.sum(est * complete.sum(axis=1)))  # of the complete runs
+    text = (f"Cost of the {n_done} complete runs: {_human_time(measured)} of integration "
+            f"measured (sum of the runs' wall times), against {_human_time(predicted)} "
+            f"estimated by the cost model of `reproduce --estimate`"
+            + (f" (measured / estimated = {measured / predicted:.2f})" if predicted > 0 else ""))
     if workers:
         text += (f"; on {workers} worker{'s' if workers > 1 else ''} at least "
                  f"{_human_time(measured / workers)} of wall time (estimate: "
