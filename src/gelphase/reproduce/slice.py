@@ -101,14 +101,23 @@ def _fmt_a(a: tuple[float, float]) -> str:
     return f"{a[0]:.3f}" + (f" ± {a[1]:.3f}" if math.isfinite(a[1]) else "")
 
 
-def _differs(a: tuple[float, float], b: tuple[float, float]) -> str:
-    """Whether two fitted exponents differ by more than twice their combined standard error."""
-    if not (math.isfinite(a[0]) and math.isfinite(b[0])):
-        return "cannot be compared"
-    err = math.hypot(a[1] if math.isfinite(a[1]) else 0.0, b[1] if math.isfinite(b[1]) else 0.0)
-    diff = a[0] - b[0]
+def _common(a: LpattColumn, b: LpattColumn) -> np.ndarray:
+    """The moduli at which both columns have a finite L_patt."""
+    return np.array([g for g in a.G if math.isfinite(a.at(g)[0]) and math.isfinite(b.at(g)[0])])
+
+
+def _differs(a: LpattColumn, b: LpattColumn) -> str:
+    """Whether the exponents of two columns, fitted over their common moduli, differ by more
+    than twice their combined standard error."""
+    G = _common(a, b)
+    if G.size < 3:
+        return f"cannot be compared ({G.size} common moduli; a standard error needs 3)"
+    ea, eb = a.exponent(G), b.exponent(G)
+    err = math.hypot(ea[1], eb[1])
+    diff = ea[0] - eb[0]
     verdict = "differs" if abs(diff) > 2 * err else "agrees within 2 standard errors"
-    return f"{verdict} (difference {diff:+.3f} ± {err:.3f})"
+    return (f"{verdict}: a = {_fmt_a(ea)} against {_fmt_a(eb)} over {G.size} common moduli "
+            f"(difference {diff:+.3f} ± {err:.3f})")
 
 
 def slice_section(coarsening: xr.Dataset, others: Mapping[str, xr.Dataset] | None = None, *,
@@ -197,21 +206,19 @@ def slice_section(coarsening: xr.Dataset, others: Mapping[str, xr.Dataset] | Non
     paragraphs.append("Fitted L_patt ~ G^a (least squares in log-log; equilibrium theory: "
                       "-1/2): " + "; ".join(parts) + ".")
     by_t = {round(math.log10(c.t)): c for c in cols}
-    use = common if common.size >= 2 else None
     verdicts = []
     for name, col in ref.items():
         same_t = by_t.get(round(math.log10(col.t)))
         if same_t is not None:
             verdicts.append(f"domain size at t = {col.t:g} (L = {col.L:g} -> {L:g}): the exponent "
-                            + _differs(same_t.exponent(use), col.exponent(use)))
+                            + _differs(same_t, col))
     if len(cols) > 1:
         first = min(cols, key=lambda c: c.t)
         verdicts.append(f"run time at L = {L:g} (t = {first.t:g} -> {t_end:g}): the exponent "
-                        + _differs(cols[0].exponent(use), first.exponent(use)))
+                        + _differs(cols[0], first))
     if verdicts:
         paragraphs.append("Does the domain size or the run time change the exponent? "
-                          + "; ".join(verdicts) + (f" (over the {common.size} common moduli)"
-                                                   if use is not None else "") + ".")
+                          + "; ".join(verdicts) + ".")
     if not ref:
         paragraphs.append("No smaller scale's figure 8 sweep was found in this output directory "
                           "(run e.g. `gelphase reproduce --scale medium --figures 8 -o DIR`).")
