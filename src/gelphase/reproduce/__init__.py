@@ -28,6 +28,8 @@ The package, one job per module (everything public is re-exported here):
   :mod:`~gelphase.reproduce.checks_numerics`: the claim checks;
 * :mod:`~gelphase.reproduce.claims`: :func:`evaluate_claims`;
 * :mod:`~gelphase.reproduce.report`: :func:`write_report`;
+* :mod:`~gelphase.reproduce.slice`: the report section of a slice of figure 8 (scale
+  ``paper-slice``), :func:`~gelphase.reproduce.slice.slice_section`;
 * :mod:`~gelphase.reproduce.driver`: :func:`reproduce`.
 """
 
@@ -44,7 +46,16 @@ from .checks_nonlocal import (
 from .checks_numerics import check_domain_size, check_resolution
 from .claim import INCONCLUSIVE, NOT_COMPUTED, NOT_SUPPORTED, PARTLY, SUPPORTED, Claim
 from .claims import evaluate_claims
-from .cost import B1_SECONDS, T_EXPONENT, CostEstimate, estimate_cost, format_estimate, run_cost
+from .cost import (
+    B1_SECONDS,
+    G_EXPONENT,
+    P1_SECONDS,
+    T_EXPONENT,
+    CostEstimate,
+    estimate_cost,
+    format_estimate,
+    run_cost,
+)
 from .driver import reproduce
 from .points import linearly_unstable, point_parameters
 from .report import write_report
@@ -89,6 +100,8 @@ __all__ = [
     "NOT_COMPUTED",
     "B1_SECONDS",
     "T_EXPONENT",
+    "P1_SECONDS",
+    "G_EXPONENT",
     "CostEstimate",
     "run_cost",
     "strict_arrest",
