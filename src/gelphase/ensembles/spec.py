@@ -132,7 +132,8 @@ class SweepTime(_Strict):
 
 class SweepSolver(SolverConfig):
     """The ``[solver]`` table of a sweep: a run file's (:class:`gelphase.config.SolverConfig`),
-    except that ``fast_forward`` defaults to True (arrested runs are fast-forwarded)."""
+    except that ``fast_forward`` defaults to True (arrested runs are fast-forwarded) for 1D runs;
+    2D runs have no fast-forward (the default is False for them)."""
 
     fast_forward: StrictBool | dict[str, Any] = True
 
@@ -295,6 +296,18 @@ class SweepSpec(_Strict):
                 + (f" (did you mean {hint[0]!r}?)" if hint else "")
                 + f"; valid names are {', '.join(_PARAMETER_NAMES)}"
             )
+        return data
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_fast_forward_in_2d(cls, data: Any) -> Any:
+        """The sweep default ``fast_forward = true`` is a 1D one: 2D runs have none."""
+        if isinstance(data, dict):
+            grid = data.get("grid")
+            solver = data.get("solver") or {}
+            if (isinstance(grid, dict) and isinstance(grid.get("L"), (list, tuple))
+                    and isinstance(solver, dict) and "fast_forward" not in solver):
+                data = {**data, "solver": {**solver, "fast_forward": False}}
         return data
 
     @model_validator(mode="after")
