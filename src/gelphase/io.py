@@ -162,6 +162,49 @@ def _value_shape(run: RunDirectory, rows: Sequence[int], var: RecordedVariable) 
     return ()
 
 
+class RecordedWriter:
+    """The recorded (observer) variables of a netCDF run file: created from the records of
+    ``rows``, then written record by record (:meth:`write`). Shared by 1D and 2D files."""
+
+    def __init__(self, f: Any, run: Any, rows: Sequence[int], variables: Sequence[RecordedVariable]):
+        self.recorded: dict[str, tuple[RecordedVariable, Any, tuple]] = {}
+        self.time_coords: dict[str, Any] = {}
+        for var in variables:
+            shape = _value_shape(run, rows, var)
+            if var.interval != 1:
+                f.dimensions[var.time_dim] = sum(1 for index in rows if index % var.interval == 0)
+                tc = f.create_variable(var.time_dim, (var.time_dim,), float)
+                tc.attrs["long_name"] = f"output times at which {var.name} was recorded"
+                self.time_coords[var.name] = tc
+            dims = [f"{var.name}_dim_{i}" for i in range(len(shape))]
+            for dim, size in zip(dims, shape):
+                f.dimensions[dim] = size
+            v = f.create_variable(var.name, (var.time_dim, *dims), float, fillvalue=np.nan)
+            v.attrs["long_name"] = var.long_name
+            for key, value in var.attrs.items():
+                v.attrs[key] = value
+            self.recorded[var.name] = (var, v, shape)
+        self.position = dict.fromkeys(self.recorded, 0)
+
+    def write(self, k: int, index: int, rec: Mapping[str, Any]) -> None:
+        """Write the values of record ``index`` (the ``k``-th output row)."""
+        for name, (var, v, shape) in self.recorded.items():
+            if index % var.interval:
+                continue
+            pos = k if var.interval == 1 else self.position[name]
+            self.position[name] += 1
+            if var.interval != 1:
+                self.time_coords[name][pos] = rec["time"]
+            if name not in rec:
+                continue  # (not recorded: stays NaN)
+            if rec[name].shape != shape:
+                raise ValueError(
+                    f"{name} has values of shape {rec[name].shape} at t = {float(rec['time']):g} "
+                    f"but of shape {shape} before: its values must have a fixed shape"
+                )
+            v[pos] = rec[name]
+
+
 def assemble(run: RunDirectory, x: NDArray, attrs: dict[str, Any], n_times: int | None = None,
              variables: Sequence[RecordedVariable] | None = None) -> Path:
     """Write the records of ``run`` into its netCDF output file; returns the path.
@@ -194,25 +237,7 @@ def assemble(run: RunDirectory, x: NDArray, attrs: dict[str, Any], n_times: int 
             )
         fields["phi"].attrs["long_name"] = "network volume fraction phi"
         fields["sigma"].attrs["long_name"] = "elastic Cauchy stress sigma"
-        recorded = {}
-        time_coords = {}
-        for var in variables:
-            shape = _value_shape(run, rows, var)
-            if var.interval != 1:
-                size = sum(1 for index in rows if index % var.interval == 0)
-                f.dimensions[var.time_dim] = size
-                tc = f.create_variable(var.time_dim, (var.time_dim,), float)
-                tc.attrs["long_name"] = f"output times at which {var.name} was recorded"
-                time_coords[var.name] = tc
-            dims = [f"{var.name}_dim_{i}" for i in range(len(shape))]
-            for dim, size in zip(dims, shape):
-                f.dimensions[dim] = size
-            v = f.create_variable(var.name, (var.time_dim, *dims), float, fillvalue=np.nan)
-            v.attrs["long_name"] = var.long_name
-            for key, value in var.attrs.items():
-                v.attrs[key] = value
-            recorded[var.name] = (var, v, shape)
-        position = dict.fromkeys(recorded, 0)
+        recorded = RecordedWriter(f, run, rows, variables)
         stored = []
         for k, index in enumerate(rows):
             rec = run.read_row(index)
@@ -221,21 +246,7 @@ def assemble(run: RunDirectory, x: NDArray, attrs: dict[str, Any], n_times: int 
                 stored.append(float(rec["time"]))
                 for name in FIELD_NAMES:
                     fields[name][k, :] = rec[name]
-            for name, (var, v, shape) in recorded.items():
-                if index % var.interval:
-                    continue
-                pos = k if var.interval == 1 else position[name]
-                position[name] += 1
-                if var.interval != 1:
-                    time_coords[name][pos] = rec["time"]
-                if name not in rec:
-                    continue  # (not recorded: stays NaN)
-                if rec[name].shape != shape:
-                    raise ValueError(
-                        f"{name} has values of shape {rec[name].shape} at t = {float(rec['time']):g} "
-                        f"but of shape {shape} before: its values must have a fixed shape"
-                    )
-                v[pos] = rec[name]
+            recorded.write(k, index, rec)
         for key, value in attrs.items():
             f.attrs[key] = value
         f.attrs["field_times"] = np.asarray(stored, dtype=float)

@@ -91,6 +91,15 @@ _KAPPA_NDF = np.array([0.0, -0.1850, -1.0 / 9.0, -0.0823, -0.0415, 0.0])
 _GAMMA = np.hstack((0.0, np.cumsum(1.0 / np.arange(1, MAX_ORDER + 1))))
 
 
+def interpolate(D: NDArray, order: int, t_now: float, h: float, t: float) -> NDArray:
+    """The state at ``t`` (within the last step) from the BDF polynomial of the differences ``D``
+    of an integrator at ``t_now`` with step size ``h``."""
+    if t == t_now:
+        return D[0].copy()
+    x = (t - (t_now - h * np.arange(order))) / (h * (1 + np.arange(order)))
+    return D[0] + D[1 : order + 1].T @ np.cumprod(x)
+
+
 @dataclasses.dataclass
 class BDFStats(IntegratorStats):
     """The common counters plus ``float64_fallbacks``: Newton attempts with float32 factors
@@ -771,11 +780,7 @@ class BDFIntegrator(Integrator):
             self.lu = None  # refactorised with a Jacobian at the next predictor
 
     def _interpolate(self, t: float) -> NDArray:
-        order = self.order
-        if t == self.t:
-            return self.D[0].copy()
-        x = (t - (self.t - self.h * np.arange(order))) / (self.h * (1 + np.arange(order)))
-        return self.D[0] + self.D[1 : order + 1].T @ np.cumprod(x)
+        return interpolate(self.D, self.order, self.t, self.h, t)
 
     def advance(self, t_out: float) -> NDArray[np.float64]:
         start = time.perf_counter()

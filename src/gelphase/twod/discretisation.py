@@ -60,6 +60,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -94,6 +95,21 @@ class Fields:
     J: NDArray
     Jt: NDArray
     phi: NDArray
+
+    @property
+    def invariants(self) -> tuple[NDArray, NDArray]:
+        """``(c, y) = (F:gF - 2, gF:gF - 2)``."""
+        c = self.F11 * self.Ft11 + self.F12 * self.Ft12 + self.F21 * self.Ft21 + self.F22 * self.Ft22 - 2.0
+        y = self.Ft11 * self.Ft11 + self.Ft12 * self.Ft12 + self.Ft21 * self.Ft21 + self.Ft22 * self.Ft22 - 2.0
+        return c, y
+
+    @cached_property
+    def metric(self) -> tuple[NDArray, NDArray, NDArray]:
+        """``(A11, A12, A22)`` of :math:`A = JC^{-1} = \\operatorname{cof}F^T\\operatorname{cof}F/J`."""
+        J = self.J
+        return ((self.F22 * self.F22 + self.F12 * self.F12) / J,
+                -(self.F22 * self.F21 + self.F12 * self.F11) / J,
+                (self.F21 * self.F21 + self.F11 * self.F11) / J)
 
 
 class Discretisation2D:
@@ -140,11 +156,9 @@ class Discretisation2D:
         mu1, mu2 = principal_stretches(base, self.J_mean)
         self.Fbar = (float(mu1), float(mu2))
         ops = grid.operators("real")
-        k1, k2 = ops["kappa1"], ops["kappa2"]
         # the Nyquist lines of an even grid: there a derivative vanishes along one axis, so the
         # modes are unseen by it (a checkerboard along that axis would cost no gradient energy
         # and grow); the scheme is the Galerkin projection that removes them
-        K1, K2 = np.broadcast_arrays(ops["K1"], ops["K2"])
         blind = (ops["kappa1"] != ops["K1"]) | (ops["kappa2"] != ops["K2"])
         blind = np.broadcast_to(blind, ops["E"].shape).copy()
         self._blind = blind
@@ -184,7 +198,7 @@ class Discretisation2D:
     def admissible(self, s: Fields) -> bool:
         """Whether the fields lie in the law's admissible set (``NetworkLaw.admissible_2d``)
         with ``0 < phi < 1``."""
-        y = s.Ft11 * s.Ft11 + s.Ft12 * s.Ft12 + s.Ft21 * s.Ft21 + s.Ft22 * s.Ft22 - 2.0
+        _, y = s.invariants
         with np.errstate(invalid="ignore"):
             ok = (np.all(np.isfinite(s.J)) and np.all(s.J > self.phi0)
                   and np.all(self.law.admissible_2d(y, s.J, s.Jt, self.a)))
@@ -214,13 +228,10 @@ class Discretisation2D:
         """Free energy per reference area at every grid point (its sum times ``dA`` is Psi_h)."""
         s = self.fields(u1, u2)
         q1, q2 = self.grid.gradient(s.phi)
-        A11 = (s.F22 * s.F22 + s.F12 * s.F12) / s.J
-        A12 = -(s.F22 * s.F21 + s.F12 * s.F11) / s.J
-        A22 = (s.F21 * s.F21 + s.F11 * s.F11) / s.J
+        A11, A12, A22 = s.metric
         f, _ = self._mixing(s.phi)
         grad = 0.5 * (q1 * (A11 * q1 + A12 * q2) + q2 * (A12 * q1 + A22 * q2))
-        c = s.F11 * s.Ft11 + s.F12 * s.Ft12 + s.F21 * s.Ft21 + s.F22 * s.Ft22 - 2.0
-        y = s.Ft11 * s.Ft11 + s.Ft12 * s.Ft12 + s.Ft21 * s.Ft21 + s.Ft22 * s.Ft22 - 2.0
+        c, y = s.invariants
         out = s.J * f + grad + self.law.nonlocal_energy_2d(c, y, s.J, s.Jt, self.a)
         if self.couple_modulus > 0.0:
             t1, t2 = self.grid.gradient(self._rotation(s)[0])
@@ -239,9 +250,7 @@ class Discretisation2D:
         J, phi = s.J, s.phi
         C11, C12, C21, C22 = s.F22, -s.F21, -s.F12, s.F11  # cof F
         q1, q2 = g.gradient(phi)
-        A11 = (s.F22 * s.F22 + s.F12 * s.F12) / J
-        A12 = -(s.F22 * s.F21 + s.F12 * s.F11) / J
-        A22 = (s.F21 * s.F21 + s.F11 * s.F11) / J
+        A11, A12, A22 = s.metric
         w1 = A11 * q1 + A12 * q2
         w2 = A12 * q1 + A22 * q2
         divw = g.divergence(w1, w2)
@@ -251,8 +260,7 @@ class Discretisation2D:
         _, osmotic = self._mixing(phi)
         iso = osmotic + phi / J * divw - 0.5 * (q1 * w1 + q2 * w2) / J
         # network
-        c = s.F11 * s.Ft11 + s.F12 * s.Ft12 + s.F21 * s.Ft21 + s.F22 * s.Ft22 - 2.0
-        y = s.Ft11 * s.Ft11 + s.Ft12 * s.Ft12 + s.Ft21 * s.Ft21 + s.Ft22 * s.Ft22 - 2.0
+        c, y = s.invariants
         ec, ey, eJ, eJt = self.law.nonlocal_energy_2d_gradient(c, y, J, s.Jt, self.a)
         iso = iso + eJ + g.smooth(eJt * np.ones_like(J))
         Ft = (s.Ft11, s.Ft12, s.Ft21, s.Ft22)
@@ -285,10 +293,7 @@ class Discretisation2D:
         m1 = -g.divergence(S11 - p * C11, S12 - p * C12)
         m2 = -g.divergence(S21 - p * C21, S22 - p * C22)
         p1, p2 = g.gradient(p)
-        J = s.J
-        A11 = (s.F22 * s.F22 + s.F12 * s.F12) / J
-        A12 = -(s.F22 * s.F21 + s.F12 * s.F11) / J
-        A22 = (s.F21 * s.F21 + s.F11 * s.F11) / J
+        A11, A12, A22 = s.metric
         mob = 1.0 - s.phi
         darcy = g.divergence(mob * (A11 * p1 + A12 * p2), mob * (A12 * p1 + A22 * p2))
         return m1, m2, darcy

@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 from ..integrators.base import IntegrationError, IntegratorStats
 from ..integrators.bdf import (
     _GAMMA, _KAPPA_NDF, MAX_ORDER, MIN_FACTOR, NEWTON_MAXITER, SAFETY, _accept, _change_step,
-    _coefficients, _predict, _rate_update, _scaled_norm,
+    _coefficients, _predict, _rate_update, _scaled_norm, interpolate,
 )
 from .discretisation import Discretisation2D
 from .krylov import gmres
@@ -332,11 +332,7 @@ class KrylovNDF:
         self.h *= factor
 
     def _interpolate(self, t: float) -> NDArray:
-        order = self.order
-        if t == self.t:
-            return self.D[0].copy()
-        x = (t - (self.t - self.h * np.arange(order))) / (self.h * (1 + np.arange(order)))
-        return self.D[0] + self.D[1 : order + 1].T @ np.cumprod(x)
+        return interpolate(self.D, self.order, self.t, self.h, t)
 
     def advance(self, t_out: float) -> NDArray[np.float64]:
         """Integrate up to ``t_out``; the consistent state there, shape ``(N1, N2, 4)``."""

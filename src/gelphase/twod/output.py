@@ -18,7 +18,7 @@ import h5netcdf
 import numpy as np
 from numpy.typing import NDArray
 
-from ..io import RecordedVariable, RunDirectory, _atomic_savez, _value_shape
+from ..io import RecordedVariable, RecordedWriter, RunDirectory, _atomic_savez
 from .observers import FIELD_NAMES_2D
 
 __all__ = ["RunDirectory2D", "assemble_2d"]
@@ -72,45 +72,14 @@ def assemble_2d(run: RunDirectory2D, X: NDArray, Y: NDArray, attrs: Mapping[str,
                 compression_opts=4, shuffle=True, fillvalue=np.nan,
             )
             fields[name].attrs["long_name"] = _FIELD_LONG_NAMES[name]
-        recorded = {}
-        time_coords = {}
-        for var in variables:
-            shape = _value_shape(run, rows, var)
-            if var.interval != 1:
-                f.dimensions[var.time_dim] = sum(1 for index in rows if index % var.interval == 0)
-                tc = f.create_variable(var.time_dim, (var.time_dim,), float)
-                tc.attrs["long_name"] = f"output times at which {var.name} was recorded"
-                time_coords[var.name] = tc
-            dims = [f"{var.name}_dim_{i}" for i in range(len(shape))]
-            for dim, size in zip(dims, shape):
-                f.dimensions[dim] = size
-            v = f.create_variable(var.name, (var.time_dim, *dims), float, fillvalue=np.nan)
-            v.attrs["long_name"] = var.long_name
-            for key, value in var.attrs.items():
-                v.attrs[key] = value
-            recorded[var.name] = (var, v, shape)
-        position = dict.fromkeys(recorded, 0)
+        recorded = RecordedWriter(f, run, rows, variables)
         for k, index in enumerate(rows):
             rec = run.read_row(index)
             vt[k] = rec["time"]
             if "phi" in rec:
                 for name in FIELD_NAMES_2D:
                     fields[name][k, :, :] = rec[name]
-            for name, (var, v, shape) in recorded.items():
-                if index % var.interval:
-                    continue
-                pos = k if var.interval == 1 else position[name]
-                position[name] += 1
-                if var.interval != 1:
-                    time_coords[name][pos] = rec["time"]
-                if name not in rec:
-                    continue
-                if rec[name].shape != shape:
-                    raise ValueError(
-                        f"{name} has values of shape {rec[name].shape} at t = {float(rec['time']):g} "
-                        f"but of shape {shape} before: its values must have a fixed shape"
-                    )
-                v[pos] = rec[name]
+            recorded.write(k, index, rec)
         for key, value in attrs.items():
             f.attrs[key] = value
     os.replace(tmp, out)

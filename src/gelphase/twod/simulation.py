@@ -47,7 +47,8 @@ from ..integrators.base import IntegrationError
 from ..io import open_run
 from ..observers import Observer, ObserverError
 from ..parameters import ParameterError, Parameters
-from ..simulation import SimulationError, default_output_times
+from ..simulation import SimulationError
+from ..simulation import _attr_value as attr_value_1d
 from .discretisation import DEFAULT_COUPLE_MODULUS, Discretisation2D
 from .grid import MIN_POINTS, ReferenceGrid, grid_from_spacing
 from .integrator import ConsistencyError, KrylovNDF, consistent_state
@@ -135,12 +136,7 @@ def initial_swelling(disc: Discretisation2D, phi: NDArray) -> NDArray:
 
 
 def _attr_value(value: Any) -> Any:
-    value = _plain(value)
-    if value is None:
-        return ""
-    if isinstance(value, bool):
-        return int(value)
-    return value
+    return attr_value_1d(_plain(value))
 
 
 class Simulation2D:
