@@ -54,6 +54,7 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from .parameters import ParameterError, Parameters
+from .twod.integrator import SOLVERS_2D
 
 __all__ = ["RunConfig", "load_run_config", "parse_run_config"]
 
@@ -171,8 +172,8 @@ class InitialConfig(_Strict):
     noise: float = Field(1e-3, ge=0, allow_inf_nan=False)
 
 
-#: integrators of 2D runs (:data:`gelphase.twod.simulation.SOLVERS_2D`)
-_SOLVERS_2D = ("krylov_ndf",)
+#: integrators of 2D runs
+_SOLVERS_2D = SOLVERS_2D
 
 
 def check_dimensions(grid: GridConfig, solver: "SolverConfig", field_times: Any = "all") -> None:
@@ -307,7 +308,7 @@ class RunConfig(_Strict):
                 times=times,
                 seed=self.initial.seed,
                 noise=self.initial.noise,
-                solver="krylov_ndf",
+                solver=SOLVERS_2D[0],
                 rtol=self.solver.rtol,
                 atol=self.solver.atol,
                 checkpoint_interval=self.solver.checkpoint_interval,

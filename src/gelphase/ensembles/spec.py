@@ -83,6 +83,7 @@ from pydantic import (
 )
 
 from ..config import GridConfig, SolverConfig, check_dimensions
+from ..twod.integrator import SOLVERS_2D
 from ..parameters import ParameterError, Parameters, numeric_parameters, parameter_specs
 from ..simulation import default_output_times
 from .run import RunTask
@@ -433,7 +434,7 @@ class SweepSpec(_Strict):
                 base=self.grid.base or "isotropic",
                 times=times.tolist(),
                 noise=self.initial.noise,
-                solver="krylov_ndf",
+                solver=SOLVERS_2D[0],
                 rtol=self.solver.rtol,
                 atol=self.solver.atol,
                 solver_options=dict(self.solver.options),

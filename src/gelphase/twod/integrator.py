@@ -41,7 +41,7 @@ from ..integrators.bdf import (
 from .discretisation import Discretisation2D
 from .krylov import gmres
 
-__all__ = ["KrylovNDF", "KrylovStats", "ConsistencyError", "consistent_state"]
+__all__ = ["KrylovNDF", "KrylovStats", "ConsistencyError", "consistent_state", "SOLVERS_2D"]
 
 #: highest order by default: NDF2 is A-stable; orders 3-5 are not, and on this DAE they amplify
 #: round-off (tests/test_twod_discretisation.py, the rotation symmetry: a 90-degree rotated run
@@ -380,3 +380,7 @@ class KrylovNDF:
         integ._rate = float(state["newton_rate"])
         integ.stats = KrylovStats.from_dict({k[6:]: v for k, v in state.items() if k.startswith("stats_")})
         return integ
+
+
+#: the integrators of 2D runs, by name (``solver = ...``)
+SOLVERS_2D: tuple[str, ...] = (KrylovNDF.name,)

@@ -51,15 +51,13 @@ from ..simulation import SimulationError
 from ..simulation import _attr_value as attr_value_1d
 from .discretisation import DEFAULT_COUPLE_MODULUS, Discretisation2D
 from .grid import MIN_POINTS, ReferenceGrid, grid_from_spacing
-from .integrator import ConsistencyError, KrylovNDF, consistent_state
+from .integrator import SOLVERS_2D, ConsistencyError, KrylovNDF, consistent_state
 from .model import check_base, resolve_parameters
 from .observers import ObservedState2D, ObserverSet2D, validate_observers_2d
 from .output import RunDirectory2D, assemble_2d
 
 __all__ = ["Simulation2D", "simulate", "initial_swelling", "SOLVERS_2D", "INITIAL_MEAN_RTOL"]
 
-#: integrators of 2D runs
-SOLVERS_2D: tuple[str, ...] = ("krylov_ndf",)
 #: relative tolerance on the mean of phi0/phi of a given initial array
 INITIAL_MEAN_RTOL = 1e-3
 
