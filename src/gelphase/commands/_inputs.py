@@ -10,7 +10,7 @@ from typing import Any
 
 from . import CommandError
 
-__all__ = ["open_run_file", "sweep_directory"]
+__all__ = ["open_run_file", "require_variables", "sweep_directory"]
 
 
 def _regular_file(path: str | os.PathLike, what: str) -> Path:
@@ -41,10 +41,15 @@ def open_run_file(path: str | os.PathLike, require: Iterable[str] = ("time",)) -
         if reason.startswith(wrapper) and reason.endswith(")"):
             reason = reason[len(wrapper):-1]
         raise CommandError(f"{p}: not a netCDF file written by gelphase simulate ({reason})") from None
+    return require_variables(ds, p, require)
+
+
+def require_variables(ds: Any, path: str | os.PathLike, require: Iterable[str]) -> Any:
+    """``ds`` if it has every variable in ``require``, else a :class:`CommandError` naming ``path``."""
     missing = [name for name in require if name not in ds.variables]
     if missing:
         raise CommandError(
-            f"{p}: not a run file written by gelphase simulate (no variable "
+            f"{path}: not a run file written by gelphase simulate (no variable "
             + ", ".join(repr(m) for m in missing) + ")"
         )
     return ds

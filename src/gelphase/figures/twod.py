@@ -23,6 +23,7 @@ work under any backend (including Agg) and leave no global state behind.
 
 from __future__ import annotations
 
+import errno
 import math
 import os
 from collections.abc import Sequence
@@ -45,7 +46,7 @@ from ..model.specs import ParameterError
 from .kymograph import FIELD_SYMBOLS, _math_number
 from .style import PAPER_STYLE
 
-__all__ = ["snapshot", "snapshot_strip", "movie", "MOVIE_SUFFIXES", "GRID_LINE_STYLE"]
+__all__ = ["snapshot", "snapshot_strip", "movie", "movie_writer", "MOVIE_SUFFIXES", "GRID_LINE_STYLE"]
 
 #: movie file suffixes and the matplotlib writer each needs
 MOVIE_SUFFIXES: dict[str, str] = {".gif": "pillow", ".mp4": "ffmpeg"}
@@ -418,8 +419,25 @@ def snapshot_strip(
 
 
 # ---------------------------------------------------------------------------- movies
-def _movie_path(path: str | os.PathLike) -> tuple[Path, str]:
-    """The file to write and the writer's name, from the suffix of ``path`` (see :func:`movie`)."""
+def movie_writer(path: str | os.PathLike) -> tuple[Path, str]:
+    """The file a movie at ``path`` is written to and the name of its matplotlib writer.
+
+    Parameters
+    ----------
+    path : path
+        The movie file: ``.gif`` (writer ``"pillow"``), ``.mp4`` (writer ``"ffmpeg"``), or no
+        suffix (``.mp4`` appended if ffmpeg is available, else ``.gif``); see :func:`movie`.
+
+    Returns
+    -------
+    (pathlib.Path, str)
+        The file and the writer's name in :data:`matplotlib.animation.writers`.
+
+    Raises
+    ------
+    ParameterError
+        If the suffix is another one, or its writer is not available.
+    """
     p = Path(path)
     suffix = p.suffix.lower()
     ffmpeg = animation.writers.is_available("ffmpeg")
@@ -525,8 +543,10 @@ def movie(
     ------
     ParameterError
         If ``ds`` is not a 2D run, a frame is out of range, ``path`` has another suffix or needs
-        a writer that is not available, or ``fps``, ``width``, ``dpi``, ``grid_lines`` are out
-        of range.
+        a writer that is not available (:func:`movie_writer`), or ``fps``, ``width``, ``dpi``,
+        ``grid_lines`` are out of range.
+    FileNotFoundError
+        If the directory of ``path`` does not exist (checked before any frame is drawn).
     """
     ds = _check_run(ds, "movie")
     indices = _frame_indices(ds, frames)
@@ -534,7 +554,9 @@ def movie(
     width = _check_positive("width", width)
     dpi = _check_positive("dpi", dpi)
     grid_lines = _check_grid_lines(grid_lines)
-    out, writer_name = _movie_path(path)
+    out, writer_name = movie_writer(path)
+    if not out.parent.is_dir():
+        raise FileNotFoundError(errno.ENOENT, "No such file or directory", str(out))
     cell = _cell(ds)
     meshes = [_closed_mesh(ds, k, cell) for k in indices]
     norm = _norm([m[2] for m in meshes], vmin, vmax)
@@ -553,7 +575,6 @@ def movie(
         ax = fig.add_subplot()
         fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, label=FIELD_SYMBOLS["phi"])
         _frame_axes(ax, box_x, box_y)
-        out.parent.mkdir(parents=True, exist_ok=True)
         drawn: list[Any] = []
         with writer.saving(fig, str(out), dpi):
             for k, (xc, yc, phic) in zip(indices, meshes):
