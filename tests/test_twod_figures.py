@@ -436,3 +436,17 @@ def test_plot_2d_file_missing_positions(tmp_path, gelphase_cli):
     assert code == 2
     assert err == (f"gelphase plot: error: {path}: not a run file written by gelphase simulate "
                    "(no variable 'y')\n")
+
+
+def test_strip_panels_share_axes_covering_every_panel():
+    ds = synthetic([0.0, 1.0, 2.0])
+    ds["x"][1] += 0.5 * np.cos(2 * np.pi * ds.Y.values / 6.0)[None, :]  # a wider cell at t = 1
+    fig = snapshot_strip(ds, times=[0.0, 1.0, 2.0])
+    axes, _, meshes = panels(fig)
+    nodes = [m.get_coordinates() for m in meshes]
+    lo = min(n[..., 0].min() for n in nodes)
+    hi = max(n[..., 0].max() for n in nodes)
+    assert nodes[1][..., 0].min() == lo < nodes[0][..., 0].min()
+    for ax in axes:
+        assert ax.get_xlim() == (lo, hi)
+        assert ax.get_aspect() == 1.0

@@ -230,6 +230,13 @@ def _frame_axes(ax: Axes, xc: NDArray, yc: NDArray) -> None:
     ax.set_ylabel(r"$y$")
 
 
+def _union_box(meshes: Sequence[tuple[NDArray, NDArray, NDArray]]) -> tuple[NDArray, NDArray]:
+    """``([xmin, xmax], [ymin, ymax])`` over the nodes of all ``meshes``."""
+    box_x = np.array([min(m[0].min() for m in meshes), max(m[0].max() for m in meshes)])
+    box_y = np.array([min(m[1].min() for m in meshes), max(m[1].max() for m in meshes)])
+    return box_x, box_y
+
+
 def _title(t: float) -> str:
     return f"$t = {_math_number(t)}$"
 
@@ -408,9 +415,10 @@ def snapshot_strip(
     with mpl.rc_context(PAPER_STYLE):
         fig = Figure(figsize=(panel_width * len(indices) + 0.9, height), layout="constrained")
         axes = fig.subplots(1, len(indices), sharex=True, sharey=True, squeeze=False)[0]
+        box_x, box_y = _union_box(meshes)  # shared axes: the extent of every panel
         for ax, k, (xc, yc, phic) in zip(axes, indices, meshes):
             _draw(ax, xc, yc, phic, norm, cmap, grid_lines)
-            _frame_axes(ax, xc, yc)
+            _frame_axes(ax, box_x, box_y)
             ax.set_title(_title(float(ds["time"][k])))
         for ax in axes[1:]:
             ax.set_ylabel("")
@@ -560,10 +568,7 @@ def movie(
     cell = _cell(ds)
     meshes = [_closed_mesh(ds, k, cell) for k in indices]
     norm = _norm([m[2] for m in meshes], vmin, vmax)
-    xs = np.array([[m[0].min(), m[0].max()] for m in meshes])
-    ys = np.array([[m[1].min(), m[1].max()] for m in meshes])
-    box_x = np.array([xs[:, 0].min(), xs[:, 1].max()])  # fixed axes over the movie
-    box_y = np.array([ys[:, 0].min(), ys[:, 1].max()])
+    box_x, box_y = _union_box(meshes)  # fixed axes over the movie
     w_px = _even_pixels(width, dpi)
     h_px = _even_pixels(_height(width, _aspect(box_x, box_y)), dpi)
     if writer_name == "ffmpeg":
