@@ -167,6 +167,30 @@ def part4(n, t_sep):
     disc.preconditioner_coefficients = mean_state
 
 
+def part5(n, t_end):
+    print(f"\npart 5: Jacobian-vector products in the steps, noise to t = {t_end:g} on {n} x {n}")
+    print(f"{'product':>13} {'steps':>6} {'newton':>7} {'gmres':>7} {'wall [s]':>9} {'ms/gmres':>9}")
+    out = {}
+    for product in ("complex-step", "difference"):
+        disc, J = _setup(n)
+        w = consistent_state(disc, J)
+        z0 = np.empty(disc.shape + (4,))
+        z0[..., 0] = disc.project(disc.fields(w[0], w[1]).J)
+        z0[..., 1:] = np.moveaxis(w, 0, -1)
+        integ = KrylovNDF(disc, 0.0, z0, rtol=1e-5, atol=1e-7, jacobian_product=product)
+        t0 = time.perf_counter()
+        z = integ.advance(t_end)
+        wall = time.perf_counter() - t0
+        st = integ.stats
+        out[product] = (wall, disc.phi0 / disc.fields(z[..., 1], z[..., 2]).J, st)
+        print(f"{product:>13} {st.steps:>6} {st.newton_iterations:>7} {st.krylov_iterations:>7} "
+              f"{wall:>9.1f} {wall / st.krylov_iterations * 1e3:>9.2f}")
+    (w_cs, phi_cs, _), (w_fd, phi_fd, _) = out["complex-step"], out["difference"]
+    print(f"  complex-step / difference wall time: {w_cs / w_fd:.2f}; "
+          f"max |phi difference| at t = {t_end:g}: {np.max(np.abs(phi_cs - phi_fd)):.1e} "
+          f"(phi from {phi_cs.min():.3f} to {phi_cs.max():.3f})")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[32, 64, 128])
@@ -174,7 +198,7 @@ def main() -> None:
     ap.add_argument("--direct-size", type=int, default=24)
     ap.add_argument("--separated-size", type=int, default=32)
     ap.add_argument("--separated-time", type=float, default=300.0)
-    ap.add_argument("--parts", type=int, nargs="+", default=[1, 2, 3, 4])
+    ap.add_argument("--parts", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     args = ap.parse_args()
     if 1 in args.parts:
         part1(args.sizes)
@@ -184,6 +208,8 @@ def main() -> None:
         part3(args.direct_size)
     if 4 in args.parts:
         part4(args.separated_size, args.separated_time)
+    if 5 in args.parts:
+        part5(args.separated_size, args.separated_time)
 
 
 if __name__ == "__main__":

@@ -75,6 +75,47 @@ def test_mode_matrix_is_the_linearisation_of_the_residual(law, base):
         assert np.max(np.abs((predicted - Av)[:, keep])) <= 1e-13 * np.max(np.abs(Av))
 
 
+@pytest.mark.parametrize("law", LAWS, ids=["nh", "gent"])
+def test_difference_quotient_product_has_the_error_of_its_step(law):
+    """The step's Jacobian-vector product (one-sided difference quotient) agrees with the exact
+    complex-step one to O(sqrt(eps)) relative, and its error shrinks with the step (a product
+    that ignored part of ``v`` or used the wrong residual would miss by O(1))."""
+    from gelphase.twod.integrator import _weights
+
+    disc = _disc(law, "confined", eta=0.7)
+    w = _state(disc)
+    rng = np.random.default_rng(3)
+    b = disc.project(disc.fields(w[0], w[1]).J) * (1.0 + 1e-3 * rng.standard_normal(disc.shape))
+    c = 0.9
+    weights = _weights(disc)
+    r0 = disc.residual(w, b, c)
+    v = rng.standard_normal((3,) + disc.shape) / weights
+    exact = disc.jvp(w, v, b, c)
+    approx = disc.jvp_difference(w, v, b, c, r0, weights)
+    err = np.linalg.norm(approx - exact) / np.linalg.norm(exact)
+    assert 1e-12 < err < 1e-6
+    assert np.array_equal(disc.jvp_difference(w, 0 * v, b, c, r0, weights), 0 * r0)
+
+
+def test_step_products_give_the_same_run():
+    """A run with difference-quotient products equals the complex-step run to far below the
+    integration tolerance (Newton converges to the same step solutions), with the same steps."""
+    params = dict(phi_mean=0.4, chi=3.0, G=0.05, K=0.05, ell=1.0)
+    grid = ReferenceGrid(8.0, 8.0, 16, 16, ell=1.0)
+    disc = Discretisation2D(params, grid, "isotropic")
+    X1, X2 = grid.coordinates()
+    k = 2 * np.pi / 8.0
+    J0 = disc.J_mean * (1 + 0.01 * (np.cos(2 * k * X1 + 0.4) + 0.7 * np.cos(k * (X1 + 2 * X2) + 1.1)))
+    J0 += disc.J_mean - J0.mean()
+    ia, (za,) = _run(disc, J0, [40.0], rtol=1e-5, atol=1e-7, jacobian_product="difference")
+    ib, (zb,) = _run(disc, J0, [40.0], rtol=1e-5, atol=1e-7, jacobian_product="complex-step")
+    assert np.ptp(za[..., 0]) > 3 * np.ptp(J0)  # the pattern has grown
+    assert np.max(np.abs(za[..., 0] - zb[..., 0])) <= 1e-7 * np.ptp(za[..., 0])
+    assert ia.stats.steps == ib.stats.steps
+    with pytest.raises(ValueError, match="jacobian_product = 'exact' is not one of 'difference', 'complex-step'"):
+        KrylovNDF(disc, 0.0, za, jacobian_product="exact")
+
+
 def _discrete_growth_rates(disc, m1, m2):
     """Growth rate of the Fourier mode (m1, m2) of the discrete linearised DAE: ``det N(c) = 0``
     at ``c = 1/s`` (``N`` is affine in ``c``)."""

@@ -76,6 +76,9 @@ __all__ = ["Discretisation2D", "Fields"]
 
 #: complex-step size of the Jacobian-vector products
 COMPLEX_STEP = 1e-30
+#: relative step of the difference-quotient Jacobian-vector products (square root of the
+#: machine epsilon)
+DIFFERENCE_STEP = float(np.sqrt(np.finfo(float).eps))
 #: default couple-stress modulus eta of the network rotation gradient (docs/model2d.md, section 9)
 DEFAULT_COUPLE_MODULUS = 1.0
 
@@ -318,6 +321,24 @@ class Discretisation2D:
         """The Newton matrix at ``w`` applied to ``v`` (complex-step derivative, exact to round-off)."""
         h = COMPLEX_STEP
         return self.residual(w + (1j * h) * v, b.astype(complex), c).imag / h
+
+    def jvp_difference(self, w: NDArray, v: NDArray, b: NDArray, c: float, r0: NDArray,
+                       weights: NDArray) -> NDArray:
+        r"""The Newton matrix at ``w`` applied to ``v`` by a one-sided difference quotient,
+
+        .. math:: N(w)v \approx \frac{r(w + \epsilon v) - r(w)}{\epsilon},\qquad
+                  \epsilon = \sqrt{\varepsilon_\mathrm{mach}}\,
+                  \frac{1 + \|Ww\|}{\|Wv\|}
+
+        (``r0 = r(w)``, ``W`` the unknown ``weights``, root-mean-square norms; Brown & Saad
+        1990). One residual per product against about three for :meth:`jvp`, with a relative
+        error of order :math:`\sqrt{\varepsilon_\mathrm{mach}}`: enough for the inexact Newton
+        corrections of a time step (GMRES tolerance 1e-4), not for the Fourier mode checks."""
+        nv = float(np.sqrt(np.mean((weights * v) ** 2)))
+        if nv == 0.0:
+            return np.zeros_like(r0)
+        eps = DIFFERENCE_STEP * (1.0 + float(np.sqrt(np.mean((weights * w) ** 2)))) / nv
+        return (self.residual(w + eps * v, b, c) - r0) / eps
 
     # ------------------------------------------------------------------ preconditioner
     def _mode_matrix(self, c: float) -> NDArray:

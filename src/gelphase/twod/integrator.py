@@ -60,6 +60,9 @@ CONSISTENT_FORCE_TOL = 1e-10
 MIN_CARRIED_RATE = 0.2
 #: largest GMRES iteration count per solve
 KRYLOV_MAXITER = 300
+#: how the Newton matrix is applied in the step's GMRES (KrylovNDF, ``jacobian_product``)
+JACOBIAN_PRODUCTS = ("difference", "complex-step")
+DEFAULT_JACOBIAN_PRODUCT = "difference"
 
 
 class ConsistencyError(RuntimeError):
@@ -171,6 +174,13 @@ class KrylovNDF:
         Re-linearise the Fourier preconditioner about the effective homogeneous state of each
         step's predictor (:meth:`Discretisation2D.adapt_preconditioner`; default). False keeps
         the linearisation about the mean state.
+    jacobian_product : {"difference", "complex-step"}
+        How GMRES applies the Newton matrix: a one-sided difference quotient of the residual
+        (:meth:`Discretisation2D.jvp_difference`; one residual per product, the default) or
+        the complex-step derivative (:meth:`Discretisation2D.jvp`; exact to round-off, about
+        three residuals). Both give the same GMRES iterates to the Newton tolerance
+        (``benchmarks/RESULTS.md``, "2D solver"). The consistent-state solves (initial state,
+        outputs) always use the complex step.
     """
 
     name: ClassVar[str] = "krylov_ndf"
@@ -191,9 +201,14 @@ class KrylovNDF:
         newton_tol: float = 0.1,
         krylov_rtol: float = STEP_KRYLOV_RTOL,
         adaptive_preconditioner: bool = True,
+        jacobian_product: str = DEFAULT_JACOBIAN_PRODUCT,
     ) -> None:
         if not 1 <= max_order <= MAX_ORDER:
             raise ValueError(f"max_order = {max_order} is out of range: 1 <= max_order <= {MAX_ORDER}")
+        if jacobian_product not in JACOBIAN_PRODUCTS:
+            raise ValueError(f"jacobian_product = {jacobian_product!r} is not one of "
+                             f"{', '.join(map(repr, JACOBIAN_PRODUCTS))}")
+        self.jacobian_product = jacobian_product
         self.disc = disc
         self.t = float(t0)
         self.rtol, self.atol = float(rtol), float(atol)
@@ -261,7 +276,13 @@ class KrylovNDF:
         for k in range(NEWTON_MAXITER):
             r = disc.residual(w, b, c)
             self.stats.rhs_calls += 1
-            res = gmres(lambda v: disc.jvp(w, v, b, c), -r, lambda x: disc.precondition(x, c),
+            if self.jacobian_product == "difference":
+                def apply(v, w=w, r=r):
+                    return disc.jvp_difference(w, v, b, c, r, self._gmres_weights)
+            else:
+                def apply(v, w=w):
+                    return disc.jvp(w, v, b, c)
+            res = gmres(apply, -r, lambda x: disc.precondition(x, c),
                         self._gmres_weights, rtol=self.krylov_rtol, maxiter=KRYLOV_MAXITER)
             self.stats.krylov_iterations += res.iterations
             self.stats.newton_iterations += 1
