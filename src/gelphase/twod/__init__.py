@@ -23,15 +23,32 @@ Modules
 ``simulation``, ``observers``, ``output``
     2D runs (:func:`simulate`, :class:`Simulation2D`): initial state, observers, streaming
     netCDF output, checkpoints and resume (``docs/twod.md``).
+``analysis``
+    observables of 2D fields: domains on the periodic grid, percolation, Euler characteristic,
+    lab-frame structure factor and anisotropy, the morphology classifier and :func:`analyse`
+    of a run over time.
 """
 
 from .model import BASE_STATES, mean_deformation, principal_stretches, resolve_parameters
 from .stability import growth_rate, growth_rate_wavevector, summary
 
 from .simulation import Simulation2D, simulate  # noqa: E402
+from .analysis import (  # noqa: E402
+    CONNECTIVITIES, DROPLET_FILL, MORPHOLOGIES, PHASES, STRIPE_ANISOTROPY, Anisotropy, Domain,
+    Morphology, PeriodicLabels, PhaseTopology, analyse, anisotropy, classify, default_threshold,
+    domain_areas, domain_count, domain_radii, euler_characteristic, find_domains, grid_spacings,
+    label_periodic, mean_stretches, peak_wavelength, peak_wavenumber, phase_mask, phase_topology,
+    radial_structure_factor, structure_factor,
+)
 
 __all__ = [
     "simulate", "Simulation2D",
     "BASE_STATES", "mean_deformation", "principal_stretches", "resolve_parameters",
     "growth_rate", "growth_rate_wavevector", "summary",
+    "CONNECTIVITIES", "DROPLET_FILL", "MORPHOLOGIES", "PHASES", "STRIPE_ANISOTROPY",
+    "Anisotropy", "Domain", "Morphology", "PeriodicLabels", "PhaseTopology",
+    "analyse", "anisotropy", "classify", "default_threshold", "domain_areas", "domain_count",
+    "domain_radii", "euler_characteristic", "find_domains", "grid_spacings", "label_periodic",
+    "mean_stretches", "peak_wavelength", "peak_wavenumber", "phase_mask", "phase_topology",
+    "radial_structure_factor", "structure_factor",
 ]
