@@ -213,6 +213,29 @@ class TestPercolation:
         assert d.percolates == (True, False)
         assert A.euler_characteristic(inside) == 0
 
+    @pytest.mark.parametrize("connectivity", [4, 8])
+    def test_windings_agree_with_labelling_a_tiled_copy(self, connectivity):
+        """A domain wraps along an axis iff, on a 5 x 5 tiling of the cell, one of its points is
+        connected to a neighbouring image of itself shifted along that axis."""
+        rng = np.random.default_rng(11)
+        structure = ndimage.generate_binary_structure(2, 1 if connectivity == 4 else 2)
+        wrapping = isolated = 0
+        for _ in range(30):
+            mask = rng.random((10, 12)) < rng.uniform(0.45, 0.65)  # near percolation
+            lab = A.label_periodic(mask, connectivity)
+            tiled, _ = ndimage.label(np.tile(mask, (5, 5)), structure)
+            for k, wraps in enumerate(lab.percolates()):
+                i, j = np.argwhere(lab.labels == k + 1)[0] + (20, 24)  # in the central tile
+                found = np.zeros(2, dtype=bool)
+                for s1 in (-1, 0, 1):
+                    for s2 in (-1, 0, 1):
+                        if (s1, s2) != (0, 0) and tiled[i, j] == tiled[i + 10 * s1, j + 12 * s2]:
+                            found |= (s1 != 0, s2 != 0)
+                assert tuple(found) == tuple(wraps)
+                wrapping += bool(wraps.any())
+                isolated += not wraps.any()
+        assert wrapping >= 5 and isolated >= 5  # the sample has both kinds
+
     def test_euler_characteristic_of_simple_sets(self):
         full = np.ones((N, N), dtype=bool)
         ring = np.zeros((N, N), dtype=bool)
