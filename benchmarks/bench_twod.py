@@ -24,6 +24,7 @@ import argparse
 import time
 
 import numpy as np
+import scipy.linalg
 
 from gelphase.twod.discretisation import Discretisation2D
 from gelphase.twod.grid import ReferenceGrid
@@ -124,13 +125,19 @@ def part3(n):
     t_assemble = time.perf_counter() - t0
     # the gauge modes (means, Nyquist lines) are fixed by the least-squares solution
     t0 = time.perf_counter()
-    x = np.linalg.lstsq(A, -r.ravel(), rcond=1e-12)[0]
+    # complete orthogonal factorisation with column pivoting (LAPACK gelsy): the dense direct
+    # solve that also handles the gauge modes
+    x = scipy.linalg.lstsq(A, -r.ravel(), cond=1e-12, lapack_driver="gelsy",
+                           overwrite_a=True, check_finite=False)[0]
     t_lu = time.perf_counter() - t0
+    del A
     diff = np.max(np.abs(disc.jvp(w, res.x, b, 1.0) + r))
     diff_direct = np.max(np.abs(disc.jvp(w, x.reshape(r.shape), b, 1.0) + r))
     print(f"  GMRES: {res.iterations} iterations, {t_gmres:.3f} s, residual {diff:.1e}")
     print(f"  dense: assembly {t_assemble:.2f} s + solve {t_lu:.2f} s, residual {diff_direct:.1e}; "
           f"dense / GMRES time: {(t_assemble + t_lu) / t_gmres:.0f}")
+    print(f"  dense matrix {size ** 2 * 8 / 1e9:.2f} GB, solve rate {4 / 3 * size ** 3 / t_lu / 1e9:.1f} GFlop/s "
+          f"(4/3 n^3 flops)")
 
 
 def part4(n, t_sep):

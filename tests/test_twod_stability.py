@@ -189,15 +189,16 @@ def test_growth_rate_against_a_pseudo_spectral_linearisation(law, base, K, ell, 
     # one longitudinal branch; the other is infinite (D is singular up to rounding)
     assert abs(rates[0].imag) < 1e-12 and not abs(rates[1]) < 1e8 * abs(rates[0])
     s_fd = rates[0].real
-    s = st2.growth_rate_wavevector(*K, p, base=base)
+    # the independent energy above has no couple stress (the model of docs/model2d.md 1-8)
+    s = st2.growth_rate_wavevector(*K, p, base=base, couple_modulus=0.0)
     assert s == pytest.approx(s_fd, rel=2e-7)
     # the transverse direction (the null vector of D) has the stiffness transverse_stiffness
     w, V = np.linalg.eigh(D)
     t = V[:, 0]
     assert w[0] < 1e-12 * w[1]
-    assert st2.transverse_stiffness(*K, p, base=base) == pytest.approx(t @ H @ t, rel=1e-6)
+    assert st2.transverse_stiffness(*K, p, base=base, couple_modulus=0.0) == pytest.approx(t @ H @ t, rel=1e-6)
     # and mode_matrices is the same second variation
-    mm = st2.mode_matrices(*K, p, base=base)
+    mm = st2.mode_matrices(*K, p, base=base, couple_modulus=0.0)
     assert np.allclose(mm.H, H, rtol=1e-6, atol=1e-8 * np.abs(H).max())
     assert np.allclose(mm.D, D, rtol=1e-10, atol=1e-12 * np.abs(D).max())
 
@@ -273,10 +274,12 @@ def _local_growth(K, p, base, law):
 def test_local_limit_is_the_plane_strain_law(law, base):
     p = _params(law, ell=0.0)
     for K in [(0.3, 0.0), (0.0, 0.8), (0.5, 0.5), (-0.2, 0.9)]:
-        s = st2.growth_rate_wavevector(*K, p, base=base)
+        # the closed form is the model without couple stress (docs/model2d.md, sections 1-8)
+        s = st2.growth_rate_wavevector(*K, p, base=base, couple_modulus=0.0)
         assert s == pytest.approx(_local_growth(K, p, base, law), rel=1e-6)
         # continuous in ell
-        assert st2.growth_rate_wavevector(*K, dict(p, ell=1e-7), base=base) == pytest.approx(
+        assert st2.growth_rate_wavevector(*K, dict(p, ell=1e-7), base=base,
+                                           couple_modulus=0.0) == pytest.approx(
             s, rel=1e-12)
     # only cases 1 and 4, k*^2 = (Delta f - c) / 2 in the lab frame, no distinct spinodals
     for chi in (1.5, 2.5, 3.5):
@@ -421,8 +424,12 @@ def test_transverse_branch_is_stable_and_neutral_without_shear_modulus():
             p = dict(common)
             if law == "gent":
                 p.update(rheology="gent", Jm=np.maximum(Jb**2 - 1, 0) + rng.uniform(1e-3, 5, n))
-            H_tt = st2.transverse_stiffness(K * np.cos(theta), K * np.sin(theta), p, base=base)
+            H_tt = st2.transverse_stiffness(K * np.cos(theta), K * np.sin(theta), p, base=base,
+                                            couple_modulus=0.0)
             assert np.all(H_tt > 0)
+            # the couple stress (default modulus) stiffens the rotational (transverse) modes
+            assert np.all(st2.transverse_stiffness(K * np.cos(theta), K * np.sin(theta), p,
+                                                   base=base) > H_tt)
             E = 1 / (1 + p["ell"] ** 2 * K * K)
             if law == "neo-hookean":  # the shear stiffness of the smoothed network, any direction
                 assert np.allclose(H_tt, p["G"] * E * K * K, rtol=1e-13)
@@ -431,8 +438,10 @@ def test_transverse_branch_is_stable_and_neutral_without_shear_modulus():
                 dp = y / (2 * (p["Jm"] - y))
                 assert np.all(1 + 2 * dp * E > 0)
                 assert np.all(H_tt >= p["G"] * E * K * K * (1 + 2 * dp * E) * (1 - 1e-12))
-            zero = st2.transverse_stiffness(K, K, dict(p, G=0.0), base=base)
+            zero = st2.transverse_stiffness(K, K, dict(p, G=0.0), base=base, couple_modulus=0.0)
             assert np.all(zero == 0)
+            # without shear modulus only the couple stress resists rotation
+            assert np.all(st2.transverse_stiffness(K, K, dict(p, G=0.0), base=base) > 0)
 
 
 # ------------------------------------------------------- analysis against brute force

@@ -69,18 +69,16 @@ from numpy.typing import NDArray
 from ..model.laws import get_law
 from ..parameters import ParameterError, Parameters
 from .grid import ReferenceGrid
-from .model import principal_stretches, resolve_parameters
+from .model import DEFAULT_COUPLE_MODULUS, principal_stretches, resolve_parameters
 from .stability import _law_derivatives
 
-__all__ = ["Discretisation2D", "Fields"]
+__all__ = ["DEFAULT_COUPLE_MODULUS", "Discretisation2D", "Fields"]
 
 #: complex-step size of the Jacobian-vector products
 COMPLEX_STEP = 1e-30
 #: relative step of the difference-quotient Jacobian-vector products (square root of the
 #: machine epsilon)
 DIFFERENCE_STEP = float(np.sqrt(np.finfo(float).eps))
-#: default couple-stress modulus eta of the network rotation gradient (docs/model2d.md, section 9)
-DEFAULT_COUPLE_MODULUS = 1.0
 
 
 @dataclass

@@ -34,9 +34,13 @@ from ..parameters import ParameterError, Parameters, numeric_parameters
 from ..stability import merge_parameters
 
 __all__ = [
-    "BASE_STATES", "DIRECTIONS", "check_base", "check_direction", "principal_stretches",
+    "DEFAULT_COUPLE_MODULUS", "BASE_STATES", "DIRECTIONS", "check_base", "check_direction", "principal_stretches",
     "mean_deformation", "resolve_parameters",
 ]
+
+#: default couple-stress modulus eta of the network rotation gradient (docs/model2d.md,
+#: section 9): the 2D solver's and the 2D stability analysis' default
+DEFAULT_COUPLE_MODULUS = 1.0
 
 #: the homogeneous base states of the 2D cell
 BASE_STATES: tuple[str, ...] = ("isotropic", "confined")

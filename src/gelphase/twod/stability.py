@@ -78,9 +78,10 @@ Every function takes the parameters like :mod:`gelphase.stability` (a
 :class:`~gelphase.Parameters` object, a mapping or keyword arguments, arrays broadcast), checked
 by :func:`gelphase.twod.model.resolve_parameters`: flux ``"A"``, stress ``"variational"`` (the
 default when not given), a law with a 2D form. ``base`` is ``"isotropic"`` or ``"confined"``.
-``couple_modulus`` (default 0) adds the network rotation gradient of ``docs/model2d.md``
-section 9 (the 2D solver's default is 1); it changes only Gent growth rates along oblique
-directions of the confined state.
+``couple_modulus`` (default :data:`~gelphase.twod.model.DEFAULT_COUPLE_MODULUS`, the 2D
+solver's) is the modulus of the network rotation gradient of ``docs/model2d.md`` section 9;
+it changes only Gent growth rates along oblique directions of the confined state, and
+``couple_modulus=0`` gives the model of sections 1-8.
 """
 
 from __future__ import annotations
@@ -95,7 +96,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..model.laws import get_law
 from ..parameters import ParameterError
 from ..stability import ParamsLike, _analyse, _finite_or_none, _maxima
-from .model import check_base, check_direction, principal_stretches, resolve_parameters
+from .model import DEFAULT_COUPLE_MODULUS, check_base, check_direction, principal_stretches, resolve_parameters
 
 __all__ = [
     "ModeMatrices",
@@ -202,7 +203,7 @@ def _setup(params, kwargs, base, d1, d2, required) -> tuple[tuple[int, ...], _Mo
     """Resolve the parameters and the direction; flat arrays of one common shape."""
     base = check_base(base)
     kwargs = dict(kwargs)
-    eta = _couple_modulus(kwargs.pop("couple_modulus", 0.0))
+    eta = _couple_modulus(kwargs.pop("couple_modulus", DEFAULT_COUPLE_MODULUS))
     v = resolve_parameters(params, kwargs, base=base, required=required)
     pb, phi0 = v["phi_mean"], v["phi0"]
     Jb = phi0 / pb
@@ -330,7 +331,7 @@ def mode_matrices(
     K2 = np.asarray(K2, dtype=float)
     base = check_base(base)
     kwargs = dict(kwargs)
-    eta = _couple_modulus(kwargs.pop("couple_modulus", 0.0))
+    eta = _couple_modulus(kwargs.pop("couple_modulus", DEFAULT_COUPLE_MODULUS))
     v = resolve_parameters(params, kwargs, base=base)
     pb = v["phi_mean"]
     Jb = v["phi0"] / pb
