@@ -14,12 +14,13 @@ The package, one job per module (everything public is re-exported here):
 * :mod:`~gelphase.ensembles.status`: :class:`SweepStatus`, :func:`sweep_status`;
 * :mod:`~gelphase.ensembles.execute`: :func:`run_sweep` on ``dask.distributed``,
   :func:`local_cluster`;
-* :mod:`~gelphase.ensembles.collation`: :func:`collate`, with ensemble statistics.
+* :mod:`~gelphase.ensembles.collation`: :func:`collate`, with ensemble statistics (of the
+  2D analysis and the morphology for a sweep over 2D runs).
 """
 
 from __future__ import annotations
 
-from .collation import collate
+from .collation import COLLATED_NAMES_2D, MISSING_MORPHOLOGY, collate
 from .execute import local_cluster, run_sweep
 from .manifest import Manifest, load_sweep_directory
 from .run import ANALYSIS_NAMES, RunState, RunTask, inspect_run, run_logs, run_one
@@ -47,4 +48,6 @@ __all__ = [
     "collate",
     "run_logs",
     "ANALYSIS_NAMES",
+    "COLLATED_NAMES_2D",
+    "MISSING_MORPHOLOGY",
 ]

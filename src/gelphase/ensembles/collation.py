@@ -1,13 +1,21 @@
 """Collation: the analysis time series of every run of a sweep in one dataset, with ensemble
 statistics (:func:`collate`).
+
+A sweep over 1D runs gathers the series the runs record (:data:`ANALYSIS_NAMES`). A sweep over
+2D runs (``[grid] L = [L1, L2]``) has no such series in its files: each run's fields are
+analysed with :func:`gelphase.twod.analysis.analyse` at every output time, and the series of
+:data:`COLLATED_NAMES_2D` are gathered, with the arrest of the domain count and the morphology
+of the realisations of each point (its most frequent kind and how often it occurs).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import json
 import os
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Literal
 
@@ -21,22 +29,87 @@ from .manifest import load_sweep_directory
 from .run import ANALYSIS_NAMES, _decode, inspect_run
 from .spec import run_seed
 
-__all__ = ["collate"]
+__all__ = ["collate", "COLLATED_NAMES_2D", "MISSING_MORPHOLOGY"]
 
 _STATUS_CODES = {"missing": 0, "complete": 1, "failed": 2}
 
+#: time series of each 2D run that :func:`collate` gathers (from
+#: :func:`gelphase.twod.analysis.analyse` of the run's fields)
+COLLATED_NAMES_2D: tuple[str, ...] = (
+    "domain_count",
+    "mean_radius",
+    "peak_wavelength",
+    "morphology",
+    "free_energy",
+)
 
-def _read_run(path: Path, n_times: int, fields: bool):
-    """Analysis series (padded to ``n_times``), per-run scalars and final fields of one file."""
+#: the morphology code of a run (or an output time) without data, and of a point without a
+#: complete realisation
+MISSING_MORPHOLOGY = -1
+
+_DOCS_1D = {
+    "droplet_count": "number of droplets",
+    "mean_droplet_size": "mean droplet length R (lab frame)",
+    "pattern_length": "L / droplet_count (NaN without droplets)",
+    "peak_wavelength": "wavelength of the structure-factor peak",
+    "free_energy": "total free energy F",
+    "mass": "network volume sum(phi) dx",
+    "arrest_time": "earliest output time from which the droplet count keeps its final value "
+                   "(NaN: still coarsening at t_end)",
+}
+
+_DOCS_2D = {
+    "domain_count": "number of domains of the solvent-rich phase (droplets)",
+    "mean_radius": "mean lab-frame equivalent radius sqrt(A / pi) of the domains (NaN without domains)",
+    "peak_wavelength": "characteristic lab length 2 pi / k_peak of the radially averaged structure "
+                       "factor (NaN for a uniform field)",
+    "morphology": "morphology code, see flag_meanings (-1: no data)",
+    "free_energy": "discrete free energy (per unit depth)",
+    "arrest_time": "earliest output time from which the domain count keeps its final value "
+                   "(NaN: still coarsening at t_end)",
+    "arrested": "1 if the domain count is arrested at t_end, else 0",
+    "arrested_length": "peak_wavelength at the last output time of an arrested run (NaN: not arrested)",
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class _Layout:
+    """What collation gathers from the runs of one kind (1D or 2D)."""
+
+    series: tuple[str, ...]  # per run and output time, with statistics
+    derived: tuple[str, ...]  # per complete run, with statistics
+    scalars: tuple[str, ...]  # per run, no statistics (besides status and seed)
+    docs: dict[str, str]
+    fields: tuple[str, ...]  # final fields with --fields
+    read: Callable[..., "_RunData"]
+
+
+class _RunData:
+    """What one run file contributes."""
+
+    def __init__(self, time: NDArray, series: dict[str, NDArray], scalars: dict[str, Any],
+                 derived: dict[str, float], final: dict[str, NDArray] | None,
+                 grid: dict[str, NDArray] | None = None, attrs: dict[str, Any] | None = None):
+        self.time, self.series, self.scalars, self.derived = time, series, scalars, derived
+        self.final, self.grid, self.attrs = final, grid, attrs or {}
+
+
+def _padded(values: NDArray, n_times: int) -> NDArray:
+    out = np.full(n_times, np.nan)
+    values = np.asarray(values, dtype=float)[:n_times]
+    out[: values.size] = values
+    return out
+
+
+def _read_run(path: Path, n_times: int, fields: bool) -> _RunData:
+    """Analysis series (padded to ``n_times``), per-run scalars and final fields of a 1D file."""
     import h5netcdf
+
+    from ..analysis import arrest_time
 
     with h5netcdf.File(path, "r") as f:
         nt = f.dimensions["time"].size
-        series = {}
-        for name in ANALYSIS_NAMES:
-            values = np.full(n_times, np.nan)
-            values[:nt] = np.asarray(f.variables[name][:], dtype=float)[:n_times]
-            series[name] = values
+        series = {name: _padded(f.variables[name][:], n_times) for name in ANALYSIS_NAMES}
         time = np.asarray(f.variables["time"][:], dtype=float)
         steps = np.asarray(f.variables["steps"][:], dtype=float)
         scalars = {
@@ -47,11 +120,85 @@ def _read_run(path: Path, n_times: int, fields: bool):
             "wall_time": float(_decode(f.attrs.get("stats_wall_time", np.nan))),
             "fast_forwarded_from": float(_decode(f.attrs.get("fast_forwarded_from", np.nan))),
         }
-        final = None
+        final = grid = None
         if fields and nt:
             final = {name: np.asarray(f.variables[name][nt - 1, :], dtype=float) for name in ("phi", "sigma")}
-            final["x"] = np.asarray(f.variables["x"][:], dtype=float)
-    return time, series, scalars, final
+            grid = {"x": np.asarray(f.variables["x"][:], dtype=float)}
+    derived = {}
+    if scalars["status"] == "complete":
+        derived["arrest_time"] = float(arrest_time(time, series["droplet_count"][:nt]))
+    return _RunData(time, series, scalars, derived, final, grid)
+
+
+#: attributes of the first 2D run that describe every run of the sweep (the cell and its grid)
+_CELL_ATTRS = ("base", "couple_modulus", "L1", "L2", "N1", "N2", "dx1", "dx2")
+#: attributes of :func:`gelphase.twod.analysis.analyse` that record how the fields were analysed
+_ANALYSIS_ATTRS = ("threshold", "phase", "connectivity", "domain_depth", "stripe_anisotropy",
+                   "droplet_fill")
+
+
+def _read_run_2d(path: Path, n_times: int, fields: bool) -> _RunData:
+    """The 2D analysis of one run file (:func:`gelphase.twod.analysis.analyse`), padded."""
+    from ..twod.analysis import analyse
+
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        keep = [name for name in ("phi", "free_energy", "steps") if name in ds]
+        ds = ds[keep].load()
+    time = np.asarray(ds["time"].values, dtype=float)
+    nt = time.size
+    attrs = ds.attrs
+    scalars = {
+        "status": str(_decode(attrs["status"])),
+        "seed": int(_decode(attrs["seed"])),
+        "t_reached": float(time[-1]) if nt else np.nan,
+        "steps": float(ds["steps"].values[-1]) if nt else np.nan,
+        "wall_time": float(_decode(attrs.get("stats_wall_time", np.nan))),
+    }
+    series = {name: np.full(n_times, np.nan) for name in COLLATED_NAMES_2D}
+    derived: dict[str, float] = {}
+    info = {name: _decode(attrs[name]) for name in _CELL_ATTRS if name in attrs}
+    if nt:
+        result = analyse(ds)
+        for name in COLLATED_NAMES_2D:
+            series[name] = _padded(result[name].values, n_times)
+        info.update({name: result.attrs[name] for name in _ANALYSIS_ATTRS})
+        if scalars["status"] == "complete":
+            arrested = int(result.attrs["arrested"])
+            derived["arrest_time"] = float(result.attrs["arrest_time"])
+            derived["arrested"] = float(arrested)
+            derived["arrested_length"] = float(result["peak_wavelength"].values[-1]) if arrested else np.nan
+    final = grid = None
+    if fields and nt:
+        phi = ds["phi"].transpose("time", "X", "Y")
+        final = {"phi": np.asarray(phi.values[-1], dtype=float)}
+        grid = {"X": np.asarray(ds["X"].values, dtype=float), "Y": np.asarray(ds["Y"].values, dtype=float)}
+    return _RunData(time, series, scalars, derived, final, grid, info)
+
+
+_LAYOUT_1D = _Layout(
+    series=ANALYSIS_NAMES,
+    derived=("arrest_time",),
+    scalars=("t_reached", "steps", "wall_time", "fast_forwarded_from"),
+    docs=_DOCS_1D,
+    fields=("phi", "sigma"),
+    read=_read_run,
+)
+
+_LAYOUT_2D = _Layout(
+    series=tuple(name for name in COLLATED_NAMES_2D if name != "morphology"),
+    derived=("arrest_time", "arrested", "arrested_length"),
+    scalars=("t_reached", "steps", "wall_time"),
+    docs=_DOCS_2D,
+    fields=("phi",),
+    read=_read_run_2d,
+)
+
+_SCALAR_DOCS = {
+    "t_reached": "last output time reached",
+    "steps": "accepted integrator steps",
+    "wall_time": "integration wall time (s)",
+    "fast_forwarded_from": "output time from which the run was fast-forwarded (NaN: integrated to the end)",
+}
 
 
 def _ensemble_statistics(values: NDArray, axis: int) -> tuple[NDArray, NDArray, NDArray]:
@@ -63,6 +210,35 @@ def _ensemble_statistics(values: NDArray, axis: int) -> tuple[NDArray, NDArray, 
         std = np.nanstd(values, axis=axis, ddof=1)
     std = np.where(count >= 2, std, np.nan)
     return mean, std, count
+
+
+def _most_frequent(codes: NDArray, axis: int, n_kinds: int) -> tuple[NDArray, NDArray, NDArray]:
+    """Most frequent code along ``axis`` (ties: the smallest), its fraction and the count of codes.
+
+    ``codes`` holds float codes ``0 .. n_kinds - 1`` or NaN (no data); where every value is NaN
+    the mode is :data:`MISSING_MORPHOLOGY` and the fraction NaN.
+    """
+    counts = np.stack([np.sum(codes == k, axis=axis) for k in range(n_kinds)])
+    total = np.sum(np.isfinite(codes), axis=axis)
+    mode = np.where(total > 0, np.argmax(counts, axis=0), MISSING_MORPHOLOGY)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        fraction = np.where(total > 0, np.max(counts, axis=0) / np.maximum(total, 1), np.nan)
+    return mode.astype(np.int8), fraction, total
+
+
+def _morphology_attrs() -> dict[str, Any]:
+    from ..twod.analysis import MORPHOLOGIES
+
+    return {
+        "flag_values": np.arange(len(MORPHOLOGIES), dtype=np.int8),
+        "flag_meanings": " ".join(m.replace(" ", "_") for m in MORPHOLOGIES),
+        "legend": ", ".join(f"{i}: {m}" for i, m in enumerate(MORPHOLOGIES)),
+    }
+
+
+def _as_codes(values: NDArray) -> NDArray:
+    """Float codes with NaN as int8 codes with :data:`MISSING_MORPHOLOGY`."""
+    return np.where(np.isfinite(values), values, MISSING_MORPHOLOGY).astype(np.int8)
 
 
 def collate(
@@ -82,8 +258,9 @@ def collate(
     output : path, optional
         Where to save (default ``DIR/collated.nc``, or ``DIR/collated.zarr`` for zarr).
     fields : bool
-        Also gather the final fields ``phi_final`` and ``sigma_final`` (dims ..., realisation, x).
-        At paper scale (N = 4e4) that is 640 kB per run: 2.6 GB for 4,000 runs.
+        Also gather the final fields: ``phi_final`` and ``sigma_final`` (dims ..., realisation,
+        x) of 1D runs, ``phi_final`` (dims ..., realisation, X, Y) of 2D runs. At paper scale
+        (N = 4e4) that is 640 kB per 1D run: 2.6 GB for 4,000 runs.
     format : {"netcdf", "zarr"}
         File format (zarr needs the ``zarr`` package).
     write : bool
@@ -100,10 +277,25 @@ def collate(
         1 complete, 2 failed), ``seed``, ``t_reached``, ``steps``, ``wall_time`` and
         ``fast_forwarded_from`` (NaN unless the run was fast-forwarded). A tied axis
         ``"G=K"`` is the dimension ``G`` with ``K`` as a coordinate along it. The attribute
-        ``sweep`` holds the sweep as JSON.
-    """
-    from ..analysis import arrest_time
+        ``sweep`` holds the sweep as JSON, ``dims`` is 1.
 
+        A sweep over 2D runs (attribute ``dims = 2``) has instead the series of
+        :data:`COLLATED_NAMES_2D` from :func:`gelphase.twod.analysis.analyse` of each run
+        (``domain_count``, ``mean_radius``, ``peak_wavelength``, ``free_energy`` with their
+        statistics as above; ``morphology``, an int8 code per run and output time, position
+        in :data:`~gelphase.twod.analysis.MORPHOLOGIES`, -1 without data, with the attributes
+        ``flag_values``, ``flag_meanings`` and ``legend``), the per-run ``arrest_time``,
+        ``arrested`` (0/1) and ``arrested_length`` (``peak_wavelength`` at the last time of an
+        arrested run) with their statistics (``arrested_mean`` is the fraction of arrested
+        realisations), and over the complete realisations of each point at each output time
+        ``morphology_mode`` (the most frequent code, the smallest of a tie; -1 without a
+        complete realisation), ``morphology_fraction`` (the fraction of the realisations with
+        it) and ``morphology_count`` (the number of realisations). No ``fast_forwarded_from``
+        (2D runs are not fast-forwarded). The attributes also hold the cell of the runs
+        (``base``, ``couple_modulus``, ``L1``, ``L2``, ``N1``, ``N2``, ``dx1``, ``dx2``) and the
+        settings of the analysis (``threshold``, ``phase``, ``connectivity``,
+        ``domain_depth``, ``stripe_anisotropy``, ``droplet_fill``).
+    """
     if format not in ("netcdf", "zarr"):
         raise ParameterError(f"format = {format!r}: choose 'netcdf' or 'zarr'")
     if write and format == "zarr":
@@ -116,28 +308,23 @@ def collate(
             ) from None
     directory = Path(directory).resolve()
     spec = load_sweep_directory(directory)
-    if spec.dims == 2:
-        raise ParameterError(
-            f"{directory}: collate does not support sweeps over 2D runs yet ([grid] L = "
-            f"{list(spec.grid.L)}); read the runs' files (runs/<point>/rNNN.nc) directly"
-        )
+    two_d = spec.dims == 2
+    layout = _LAYOUT_2D if two_d else _LAYOUT_1D
     axes = spec.axis_list
     points = spec.points()
     times = spec.output_times()
     R, T = spec.realisations, times.size
     shape = (*spec.shape, R)
-    series = {name: np.full((*shape, T), np.nan) for name in ANALYSIS_NAMES}
-    per_run = {
+    series = {name: np.full((*shape, T), np.nan) for name in layout.series}
+    codes = np.full((*shape, T), np.nan)
+    per_run: dict[str, NDArray] = {
         "status": np.zeros(shape, np.int8),
         "seed": np.full(shape, -1, np.int64),
-        "t_reached": np.full(shape, np.nan),
-        "steps": np.full(shape, np.nan),
-        "wall_time": np.full(shape, np.nan),
-        "fast_forwarded_from": np.full(shape, np.nan),
-        "arrest_time": np.full(shape, np.nan),
+        **{name: np.full(shape, np.nan) for name in (*layout.scalars, *layout.derived)},
     }
     finals: dict[str, NDArray] = {}
-    x = None
+    grid: dict[str, NDArray] | None = None
+    info: dict[str, Any] = {}
     problems: list[str] = []
     for point in points:
         for r in range(R):
@@ -149,24 +336,32 @@ def collate(
                 if state.state == "corrupt":
                     problems.append(state.message)
                 continue
-            t_run, values, scalars, final = _read_run(path, T, fields)
-            if not np.array_equal(t_run, times[: t_run.size]):
+            try:
+                run = layout.read(path, T, fields)
+            except ParameterError as exc:  # fields the 2D analysis cannot take
+                problems.append(f"{point.id}/r{r:03d}: {exc}")
+                continue
+            if not np.array_equal(run.time, times[: run.time.size]):
                 problems.append(f"{point.id}/r{r:03d}: output times differ from the sweep's")
                 continue
-            for name in ANALYSIS_NAMES:
-                series[name][idx] = values[name]
-            per_run["status"][idx] = _STATUS_CODES[scalars["status"]]
-            for name in ("seed", "t_reached", "steps", "wall_time", "fast_forwarded_from"):
-                per_run[name][idx] = scalars[name]
-            if scalars["status"] == "complete":
-                per_run["arrest_time"][idx] = arrest_time(times, values["droplet_count"])
-            if final is not None:
-                if x is None:
-                    x = final["x"]
-                    for name in ("phi", "sigma"):
-                        finals[name] = np.full((*shape, x.size), np.nan)
-                for name in ("phi", "sigma"):
-                    finals[name][idx] = final[name]
+            for name in layout.series:
+                series[name][idx] = run.series[name]
+            if two_d:
+                codes[idx] = run.series["morphology"]
+                for name, value in run.attrs.items():
+                    info.setdefault(name, value)
+            per_run["status"][idx] = _STATUS_CODES[run.scalars["status"]]
+            for name in ("seed", *layout.scalars):
+                per_run[name][idx] = run.scalars[name]
+            for name, value in run.derived.items():
+                per_run[name][idx] = value
+            if run.final is not None:
+                if grid is None:
+                    grid = run.grid
+                    for name in layout.fields:
+                        finals[name] = np.full((*shape, *run.final[name].shape), np.nan)
+                for name in layout.fields:
+                    finals[name][idx] = run.final[name]
     if problems:
         warnings.warn("collate skipped runs: " + "; ".join(problems), RuntimeWarning, stacklevel=2)
 
@@ -184,17 +379,8 @@ def collate(
     data_vars: dict[str, Any] = {}
     complete = per_run["status"] == _STATUS_CODES["complete"]
     r_axis = len(dims)
-    docs = {
-        "droplet_count": "number of droplets",
-        "mean_droplet_size": "mean droplet length R (lab frame)",
-        "pattern_length": "L / droplet_count (NaN without droplets)",
-        "peak_wavelength": "wavelength of the structure-factor peak",
-        "free_energy": "total free energy F",
-        "mass": "network volume sum(phi) dx",
-        "arrest_time": "earliest output time from which the droplet count keeps its final value "
-                       "(NaN: still coarsening at t_end)",
-    }
-    for name in (*ANALYSIS_NAMES, "arrest_time"):
+    docs = layout.docs
+    for name in (*layout.series, *layout.derived):
         values = series[name] if name in series else per_run[name]
         var_dims = (*run_dims, "time") if name in series else run_dims
         mask = complete[..., None] if name in series else complete
@@ -206,34 +392,51 @@ def collate(
             "long_name": f"sample standard deviation (ddof = 1) over complete realisations of {name}"})
         data_vars[f"{name}_count"] = (stat_dims, count.astype(np.int32), {
             "long_name": f"number of complete realisations with a finite {name}"})
+    if two_d:
+        legend = _morphology_attrs()
+        mode, fraction, total = _most_frequent(np.where(complete[..., None], codes, np.nan), r_axis,
+                                               len(legend["flag_values"]))
+        data_vars["morphology"] = ((*run_dims, "time"), _as_codes(codes),
+                                   {"long_name": docs["morphology"], **legend})
+        data_vars["morphology_mode"] = ((*dims, "time"), mode, {
+            "long_name": "most frequent morphology code over complete realisations (ties: the "
+                         "smallest code; -1: no complete realisation)", **legend})
+        data_vars["morphology_fraction"] = ((*dims, "time"), fraction, {
+            "long_name": "fraction of the complete realisations with morphology_mode"})
+        data_vars["morphology_count"] = ((*dims, "time"), total.astype(np.int32), {
+            "long_name": "number of complete realisations with a morphology"})
     data_vars["status"] = (run_dims, per_run["status"], {
         "long_name": "run status", "flag_values": np.array([0, 1, 2], np.int8),
         "flag_meanings": "missing complete failed"})
     data_vars["seed"] = (run_dims, per_run["seed"], {"long_name": "seed of the initial noise (-1: missing)"})
-    data_vars["t_reached"] = (run_dims, per_run["t_reached"], {"long_name": "last output time reached"})
-    data_vars["steps"] = (run_dims, per_run["steps"], {"long_name": "accepted integrator steps"})
-    data_vars["wall_time"] = (run_dims, per_run["wall_time"], {"long_name": "integration wall time (s)"})
-    data_vars["fast_forwarded_from"] = (run_dims, per_run["fast_forwarded_from"], {
-        "long_name": "output time from which the run was fast-forwarded (NaN: integrated to the end)"})
+    for name in layout.scalars:
+        data_vars[name] = (run_dims, per_run[name], {"long_name": _SCALAR_DOCS[name]})
     if finals:
-        coords["x"] = x
-        for name in ("phi", "sigma"):
-            data_vars[f"{name}_final"] = ((*run_dims, "x"), finals[name], {
+        coords.update(grid)
+        grid_dims = tuple(grid)
+        for name in layout.fields:
+            data_vars[f"{name}_final"] = ((*run_dims, *grid_dims), finals[name], {
                 "long_name": f"{name} at the last stored output time"})
-    ds = xr.Dataset(data_vars, coords=coords, attrs={
+    attrs: dict[str, Any] = {
         "title": "gelphase sweep",
         "sweep_name": spec.name,
         "sweep": json.dumps(spec.model_dump(mode="json"), sort_keys=True),
         "axes": json.dumps({axis.dim: list(axis.fields) for axis in axes}),
+        "dims": spec.dims,
         "realisations": R,
         "root_seed": spec.sweep.seed,
         "runs_complete": int(complete.sum()),
         "runs_failed": int((per_run["status"] == _STATUS_CODES["failed"]).sum()),
         "runs_missing": int((per_run["status"] == _STATUS_CODES["missing"]).sum()),
         "statistics": "mean, std (ddof = 1) and count over complete realisations, ignoring NaN",
-        "gelphase_version": __version__,
-        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-    })
+    }
+    if two_d:
+        attrs["base"] = spec.grid.base or "isotropic"
+        attrs.update(info)
+        attrs["analysis"] = "gelphase.twod.analysis.analyse of each run's phi at every output time"
+    attrs["gelphase_version"] = __version__
+    attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    ds = xr.Dataset(data_vars, coords=coords, attrs=attrs)
     if write:
         _save_collated(ds, directory, output, format)
     return ds
