@@ -33,12 +33,11 @@ seed = 5
 [parameters]
 chi = 3.5
 ell = 1.0
-G = 0.02
-K = 0.02
 stress = "variational"
 
 [axes]
 phi_mean = [0.35, 0.45]
+"G=K" = [0.02]
 
 [grid]
 L = [12.0, 12.0]
@@ -81,16 +80,17 @@ def reference(tmp_path_factory):
 def test_collated_2d_layout(reference):
     directory, ds = reference
     T = tiny_spec().output_times().size
-    assert dict(ds.sizes) == {"phi_mean": 2, "realisation": 2, "time": T}
+    assert dict(ds.sizes) == {"phi_mean": 2, "G": 1, "realisation": 2, "time": T}
     np.testing.assert_array_equal(ds.phi_mean, [0.35, 0.45])
+    np.testing.assert_array_equal(ds.K, [0.02])
     for name in COLLATED_NAMES_2D:
-        assert ds[name].dims == ("phi_mean", "realisation", "time")
+        assert ds[name].dims == ("phi_mean", "G", "realisation", "time")
     for name in STATISTICS:
         for suffix in ("_mean", "_std", "_count"):
             assert f"{name}{suffix}" in ds
     for name in ("arrest_time", "arrested", "arrested_length", "status", "seed", "t_reached",
                  "steps", "wall_time"):
-        assert ds[name].dims == ("phi_mean", "realisation")
+        assert ds[name].dims == ("phi_mean", "G", "realisation")
     assert "fast_forwarded_from" not in ds and "droplet_count" not in ds
     assert (ds.status == 1).all()
     a = ds.attrs
@@ -117,7 +117,7 @@ def test_collated_2d_series_are_the_analysis_of_each_run(reference):
     for point in spec.points():
         for r in range(spec.realisations):
             run = open_run(run_path(directory, point, r))
-            here = ds.isel(phi_mean=point.index[0], realisation=r)
+            here = ds.isel(phi_mean=point.index[0], G=point.index[1], realisation=r)
             # the final domain count is that of the run's final phi
             final = run.phi.isel(time=-1).transpose("X", "Y").values
             assert here.domain_count.values[-1] == domain_count(final)
@@ -142,17 +142,18 @@ def test_collated_2d_ensemble_statistics(reference):
     _, ds = reference
     for name in STATISTICS:
         values = ds[name].values
-        np.testing.assert_allclose(ds[f"{name}_mean"], np.nanmean(values, axis=1), rtol=1e-14)
-        np.testing.assert_allclose(ds[f"{name}_std"], np.nanstd(values, axis=1, ddof=1), rtol=1e-12)
-        np.testing.assert_array_equal(ds[f"{name}_count"], np.isfinite(values).sum(axis=1))
+        np.testing.assert_allclose(ds[f"{name}_mean"], np.nanmean(values, axis=2), rtol=1e-14)
+        np.testing.assert_allclose(ds[f"{name}_std"], np.nanstd(values, axis=2, ddof=1), rtol=1e-12)
+        np.testing.assert_array_equal(ds[f"{name}_count"], np.isfinite(values).sum(axis=2))
     # the mean domain count is the average of the two realisations
     np.testing.assert_array_equal(ds.domain_count_mean, 0.5 * ds.domain_count.sum("realisation"))
     # mean_radius is NaN without domains, and the statistics ignore those realisations
     assert np.array_equal(np.isnan(ds.mean_radius.values), ds.domain_count.values == 0)
     # the mode of the two realisations: their common code, or the smaller of two
     codes = ds.morphology.values
-    np.testing.assert_array_equal(ds.morphology_mode, codes.min(axis=1))
-    np.testing.assert_array_equal(ds.morphology_fraction, np.where(codes[:, 0] == codes[:, 1], 1.0, 0.5))
+    np.testing.assert_array_equal(ds.morphology_mode, codes.min(axis=2))
+    np.testing.assert_array_equal(ds.morphology_fraction,
+                                  np.where(codes[:, :, 0] == codes[:, :, 1], 1.0, 0.5))
     np.testing.assert_array_equal(ds.morphology_count, 2)
     assert (codes[..., 0] == MORPHOLOGIES.index("uniform")).all()  # the initial noise
 
@@ -179,20 +180,21 @@ def test_collate_command_on_a_2d_sweep_with_fields_and_a_missing_run(reference, 
     with xr.open_dataset(out, engine="h5netcdf") as ds:
         ds = ds.load()
     full = reference[1]
-    assert ds.phi_final.dims == ("phi_mean", "realisation", "X", "Y") and ds.sizes["X"] == 12
+    assert ds.phi_final.dims == ("phi_mean", "G", "realisation", "X", "Y") and ds.sizes["X"] == 12
     kept = open_run(run_path(directory, gone, 0))
-    np.testing.assert_array_equal(ds.phi_final.sel(phi_mean=0.45).isel(realisation=0),
+    np.testing.assert_array_equal(ds.phi_final.sel(phi_mean=0.45).isel(G=0, realisation=0),
                                   kept.phi.isel(time=-1).transpose("X", "Y"))
-    missing = ds.isel(phi_mean=1, realisation=1)
+    missing = ds.isel(phi_mean=1, G=0, realisation=1)
     assert missing.status == 0 and np.isnan(missing.phi_final).all()
     assert (missing.morphology == MISSING_MORPHOLOGY).all() and np.isnan(missing.domain_count).all()
     # the statistics of that point are those of the one realisation left
-    left = full.isel(phi_mean=1, realisation=0)
-    np.testing.assert_array_equal(ds.domain_count_mean.isel(phi_mean=1), left.domain_count)
-    assert np.isnan(ds.domain_count_std.isel(phi_mean=1)).all()
-    np.testing.assert_array_equal(ds.morphology_mode.isel(phi_mean=1), left.morphology)
-    np.testing.assert_array_equal(ds.morphology_fraction.isel(phi_mean=1), 1.0)
-    np.testing.assert_array_equal(ds.morphology_count.isel(phi_mean=1), 1)
+    left = full.isel(phi_mean=1, G=0, realisation=0)
+    at = ds.isel(phi_mean=1, G=0)
+    np.testing.assert_array_equal(at.domain_count_mean, left.domain_count)
+    assert np.isnan(at.domain_count_std).all()
+    np.testing.assert_array_equal(at.morphology_mode, left.morphology)
+    np.testing.assert_array_equal(at.morphology_fraction, 1.0)
+    np.testing.assert_array_equal(at.morphology_count, 1)
     # the other point is unchanged
     xr.testing.assert_equal(comparable(ds.isel(phi_mean=0)).drop_vars(["phi_final", "X", "Y"]),
                             comparable(full.isel(phi_mean=0)))
@@ -208,3 +210,22 @@ def test_two_workers_give_the_serial_result(reference, tmp_path):
     xr.testing.assert_identical(comparable(collate(tmp_path / "sweep")), comparable(reference[1]))
     used = {e["pid"] for _, events in run_logs(tmp_path / "sweep") for e in events}
     assert used <= workers and os.getpid() not in used
+
+
+def test_figures_of_the_collated_file(reference):
+    from gelphase.figures.morphology import morphology_map, pattern_length_2d
+    from gelphase.reproduce import load_collated
+
+    directory, ds = reference
+    saved = load_collated(directory)
+    ax = morphology_map(saved).axes[0]
+    final = ds.morphology_mode.isel(time=-1, G=0).values
+    for code in np.unique(final):
+        line = next(l for l in ax.get_lines() if l.get_label() == MORPHOLOGIES[code])
+        np.testing.assert_array_equal(line.get_xdata(), ds.phi_mean.values[final == code])
+        np.testing.assert_array_equal(line.get_ydata(), 0.02)
+    assert "2D spinodal" in [l.get_label() for l in ax.get_lines()]
+    ax = pattern_length_2d(saved, phi_mean=0.45).axes[0]
+    points = next(l for l in ax.get_lines() if l.get_label() == "2D")
+    np.testing.assert_allclose(points.get_ydata(),
+                               ds.peak_wavelength_mean.sel(phi_mean=0.45).isel(time=-1).values)
