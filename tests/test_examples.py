@@ -4,6 +4,7 @@ import runpy
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from gelphase.config import load_run_config
@@ -34,3 +35,22 @@ def test_twod_run_file_is_valid(examples_dir):
     kwargs = cfg.simulation_kwargs()
     assert kwargs["L"] == (16.0, 16.0) and kwargs["base"] == "isotropic"
     assert kwargs["couple_modulus"] == 1.0
+
+
+def test_twod_morphology_sweep_file_is_valid(examples_dir):
+    from gelphase.ensembles import load_sweep
+
+    spec = load_sweep(examples_dir / "twod_morphology.toml")
+    assert spec.dims == 2 and spec.name == "twod_morphology"
+    assert [axis.dim for axis in spec.axis_list] == ["ell", "phi_mean", "G"]
+    assert spec.shape == (2, 9, 6) and spec.n_runs == 216
+    ell, phi, G = (np.asarray(axis.values) for axis in spec.axis_list)
+    assert set(ell) == {0.0, 2.0}
+    assert phi[0] == 0.2 and phi[-1] == 0.6 and np.allclose(np.diff(phi), 0.05)
+    assert G[0] == 1e-3 and G[-1] == 0.3 and spec.axis_list[2].fields == ("G", "K")
+    ratios = G[1:] / G[:-1]
+    assert np.all((ratios > 2.9) & (ratios < 3.4))  # log-spaced, about half a decade apart
+    kwargs = spec.simulation_kwargs()
+    assert kwargs["L"] == [16.0, 16.0] and kwargs["dx"] == 0.5 and kwargs["base"] == "isotropic"
+    assert kwargs["times"][-1] == pytest.approx(300.0)
+    assert all(p.parameters.chi == 3.0 and p.parameters.stress == "variational" for p in spec.points())
