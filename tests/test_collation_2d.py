@@ -1,5 +1,6 @@
-"""Collation of sweeps over 2D runs: the 2D analysis of every run, ensemble statistics, the
-morphology of each point, the command line, missing runs, serial vs 2 workers."""
+"""Sweeps over 2D runs and their collation: the 2D analysis of every run, ensemble statistics,
+the morphology of each point, the command line, missing runs, serial vs 2 workers, the figures
+of the collated file; the couple modulus of the sweep file reaches the runs."""
 
 import os
 import shutil
@@ -20,6 +21,7 @@ from gelphase.ensembles import (
 )
 from gelphase.ensembles.collation import _most_frequent
 from gelphase.io import open_run
+from gelphase.parameters import ParameterError
 from gelphase.twod.analysis import MORPHOLOGIES, analyse, domain_count
 from conftest import comparable
 
@@ -229,3 +231,20 @@ def test_figures_of_the_collated_file(reference):
     points = next(l for l in ax.get_lines() if l.get_label() == "2D")
     np.testing.assert_allclose(points.get_ydata(),
                                ds.peak_wavelength_mean.sel(phi_mean=0.45).isel(time=-1).values)
+
+
+def test_the_couple_modulus_of_a_sweep_reaches_its_runs(tmp_path):
+    data = tomllib.loads(SWEEP)
+    assert "couple_modulus" not in tiny_spec().simulation_kwargs()  # the runs' default, 1
+    data["grid"]["couple_modulus"] = 0.5
+    spec = parse_sweep(data)
+    assert spec.simulation_kwargs()["couple_modulus"] == 0.5
+    assert all(task.simulation["couple_modulus"] == 0.5 for task in spec.tasks(tmp_path))
+    from gelphase.ensembles.run import make_run
+
+    assert make_run(spec.tasks(tmp_path)[0]).couple_modulus == 0.5
+    for bad in (-1.0, "stiff", float("nan")):
+        data["grid"]["couple_modulus"] = bad
+        with pytest.raises(ParameterError, match=r"\[grid\] couple_modulus = .* is out of range: it "
+                           "must be a finite number >= 0"):
+            parse_sweep(data)

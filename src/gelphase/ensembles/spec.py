@@ -339,6 +339,12 @@ class SweepSpec(_Strict):
                 table = "[parameters]" if not axes else f"[axes] point ({where}):"
                 raise ParameterError(f"{table} {exc}") from None
         check_dimensions(self.grid, self.solver, self.time.field_times)
+        eta = self.grid.couple_modulus
+        if eta is not None and (isinstance(eta, bool) or not isinstance(eta, (int, float))
+                                or not (math.isfinite(eta) and eta >= 0)):
+            raise ParameterError(
+                f"[grid] couple_modulus = {eta!r} is out of range: it must be a finite number >= 0"
+            )
         times = self.output_times()
         if isinstance(self.time.field_times, list):
             for t in self.time.field_times:
@@ -432,6 +438,8 @@ class SweepSpec(_Strict):
                 L=list(self.grid.L),
                 dx=list(self.grid.dx) if isinstance(self.grid.dx, tuple) else self.grid.dx,
                 base=self.grid.base or "isotropic",
+                **({} if self.grid.couple_modulus is None
+                   else {"couple_modulus": self.grid.couple_modulus}),
                 times=times.tolist(),
                 noise=self.initial.noise,
                 solver=SOLVERS_2D[0],
