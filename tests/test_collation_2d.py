@@ -202,6 +202,37 @@ def test_collate_command_on_a_2d_sweep_with_fields_and_a_missing_run(reference, 
                             comparable(full.isel(phi_mean=0)))
 
 
+def test_failed_and_unreadable_runs_are_left_out_of_the_statistics(reference, tmp_path):
+    import h5netcdf
+
+    directory = tmp_path / "sweep"
+    shutil.copytree(reference[0], directory)
+    first, second = tiny_spec().points()
+    with h5netcdf.File(run_path(directory, first, 1), "a") as f:  # a run that stopped
+        f.attrs["status"] = "failed"
+    with h5netcdf.File(run_path(directory, second, 0), "a") as f:  # fields the analysis rejects
+        f.variables["phi"][-1, 0, 0] = np.nan
+    with pytest.warns(RuntimeWarning, match=rf"{second.id}/r000: series left out, its fields "
+                      r"cannot be analysed \(ds\['phi'\] has 1 non-finite value"):
+        ds = collate(directory, write=False)
+    full = reference[1]
+    np.testing.assert_array_equal(ds.status.values[:, 0], [[1, 2], [1, 1]])
+    # the failed run keeps its series but is left out of the statistics
+    failed = ds.isel(phi_mean=0, G=0, realisation=1)
+    np.testing.assert_array_equal(failed.domain_count, full.isel(phi_mean=0, G=0, realisation=1).domain_count)
+    assert np.isnan(failed.arrest_time) and np.isnan(failed.arrested)
+    kept = full.isel(phi_mean=0, G=0, realisation=0)
+    np.testing.assert_array_equal(ds.domain_count_mean.isel(phi_mean=0, G=0), kept.domain_count)
+    np.testing.assert_array_equal(ds.morphology_mode.isel(phi_mean=0, G=0), kept.morphology)
+    np.testing.assert_array_equal(ds.morphology_count.isel(phi_mean=0, G=0), 1)
+    assert ds.arrested_count.isel(phi_mean=0, G=0) == 1
+    # the unreadable one: complete, without series
+    bad = ds.isel(phi_mean=1, G=0, realisation=0)
+    assert np.isnan(bad.domain_count).all() and (bad.morphology == MISSING_MORPHOLOGY).all()
+    np.testing.assert_array_equal(ds.morphology_count.isel(phi_mean=1, G=0), 1)
+    assert ds.attrs["runs_complete"] == 3 and ds.attrs["runs_failed"] == 1
+
+
 def test_two_workers_give_the_serial_result(reference, tmp_path):
     from distributed import Client
 

@@ -81,17 +81,21 @@ class _Layout:
     scalars: tuple[str, ...]  # per run, no statistics (besides status and seed)
     docs: dict[str, str]
     fields: tuple[str, ...]  # final fields with --fields
-    read: Callable[..., "_RunData"]
+    read: Callable[[Path, int, bool], "_RunData"]
 
 
+@dataclasses.dataclass
 class _RunData:
     """What one run file contributes."""
 
-    def __init__(self, time: NDArray, series: dict[str, NDArray], scalars: dict[str, Any],
-                 derived: dict[str, float], final: dict[str, NDArray] | None,
-                 grid: dict[str, NDArray] | None = None, attrs: dict[str, Any] | None = None):
-        self.time, self.series, self.scalars, self.derived = time, series, scalars, derived
-        self.final, self.grid, self.attrs = final, grid, attrs or {}
+    time: NDArray  # its output times
+    series: dict[str, NDArray]  # padded to the sweep's output times
+    scalars: dict[str, Any]  # status, seed and the per-run scalars of its layout
+    derived: dict[str, float]  # of a complete run
+    final: dict[str, NDArray] | None  # final fields (with fields=True)
+    grid: dict[str, NDArray] | None = None  # their coordinates
+    attrs: dict[str, Any] = dataclasses.field(default_factory=dict)  # attributes of the sweep
+    problem: str = ""  # why its series are missing
 
 
 def _padded(values: NDArray, n_times: int) -> NDArray:
@@ -157,8 +161,12 @@ def _read_run_2d(path: Path, n_times: int, fields: bool) -> _RunData:
     series = {name: np.full(n_times, np.nan) for name in COLLATED_NAMES_2D}
     derived: dict[str, float] = {}
     info = {name: _decode(attrs[name]) for name in _CELL_ATTRS if name in attrs}
-    if nt:
-        result = analyse(ds)
+    problem = ""
+    try:
+        result = analyse(ds) if nt else None
+    except ParameterError as exc:  # fields the analysis cannot take: the run without its series
+        result, problem = None, f"series left out, its fields cannot be analysed ({exc})"
+    if result is not None:
         for name in COLLATED_NAMES_2D:
             series[name] = _padded(result[name].values, n_times)
         info.update({name: result.attrs[name] for name in _ANALYSIS_ATTRS})
@@ -172,7 +180,7 @@ def _read_run_2d(path: Path, n_times: int, fields: bool) -> _RunData:
         phi = ds["phi"].transpose("time", "X", "Y")
         final = {"phi": np.asarray(phi.values[-1], dtype=float)}
         grid = {"X": np.asarray(ds["X"].values, dtype=float), "Y": np.asarray(ds["Y"].values, dtype=float)}
-    return _RunData(time, series, scalars, derived, final, grid, info)
+    return _RunData(time, series, scalars, derived, final, grid, info, problem)
 
 
 _LAYOUT_1D = _Layout(
@@ -336,14 +344,12 @@ def collate(
                 if state.state == "corrupt":
                     problems.append(state.message)
                 continue
-            try:
-                run = layout.read(path, T, fields)
-            except ParameterError as exc:  # fields the 2D analysis cannot take
-                problems.append(f"{point.id}/r{r:03d}: {exc}")
-                continue
+            run = layout.read(path, T, fields)
             if not np.array_equal(run.time, times[: run.time.size]):
                 problems.append(f"{point.id}/r{r:03d}: output times differ from the sweep's")
                 continue
+            if run.problem:
+                problems.append(f"{point.id}/r{r:03d}: {run.problem}")
             for name in layout.series:
                 series[name][idx] = run.series[name]
             if two_d:
