@@ -16,13 +16,16 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         description=(
             "Gather the analysis time series of every run of a sweep directory into one dataset "
             "with dimensions (axes..., realisation, time), add the mean, standard deviation and "
-            "count over realisations, and save it (default DIR/collated.nc)."
+            "count over realisations, and save it (default DIR/collated.nc). The runs of a sweep "
+            "over 2D runs are analysed first (gelphase.twod.analysis: domain count, mean radius, "
+            "characteristic length, morphology), with the most frequent morphology per point."
         ),
     )
     p.add_argument("directory", metavar="DIR", help="sweep directory written by gelphase sweep")
     p.add_argument("-o", "--output", help="output file (default DIR/collated.nc or DIR/collated.zarr)")
     p.add_argument("--fields", action="store_true",
-                   help="also gather the final phi and sigma of every run (large at paper scale)")
+                   help="also gather the final phi and sigma of every run (2D runs: phi; large at "
+                        "paper scale)")
     p.add_argument("--format", choices=("netcdf", "zarr"), default="netcdf")
     return p
 
