@@ -145,6 +145,26 @@ def test_morphology_map_draws_the_2d_spinodal(ell):
     assert np.all((chi_lo >= CHI) | (chi_hi <= CHI))
 
 
+def test_confined_base_takes_the_most_unstable_direction():
+    ds = collated_2d().assign_attrs(base="confined")
+    line = lines(morphology_map(ds, ell=2.0).axes[0])["2D spinodal"]
+    x, y = np.asarray(line.get_xdata(), float), np.asarray(line.get_ydata(), float)
+    ok = np.isfinite(y)
+    assert ok.sum() > 20
+    angles = np.linspace(0.0, np.pi / 2, 91)[:, None]
+    chi_sp = st2.chi_spinodal_patterned(phi_mean=x[ok], G=y[ok], K=y[ok], ell=2.0, angle=angles,
+                                        base="confined", couple_modulus=1.0)
+    np.testing.assert_allclose(chi_sp.min(axis=0), CHI, rtol=1e-9)
+    # 2 pi / k* of the fastest direction
+    ax = pattern_length_2d(ds, phi_mean=0.45, ell=2.0).axes[0]
+    dashed = next(l for l in ax.get_lines() if l.get_linestyle() == "--")
+    g = np.asarray(dashed.get_xdata(), float)
+    k, s = st2.most_unstable_wavenumber(phi_mean=0.45, G=g, K=g, ell=2.0, chi=CHI, angle=angles,
+                                        base="confined", couple_modulus=1.0, frame="lab")
+    fastest = np.take_along_axis(k, np.argmax(s, axis=0)[None], axis=0)[0]
+    np.testing.assert_allclose(dashed.get_ydata(), 2 * np.pi / fastest, rtol=1e-9)
+
+
 def test_spinodal_stiffness_with_an_untied_K():
     phi = np.array([0.3, 0.4, 0.5])
     G_sp = spinodal_stiffness(phi, (1e-4, 10.0), {"chi": CHI, "ell": 2.0, "K": 0.01},

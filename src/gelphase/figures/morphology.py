@@ -24,7 +24,9 @@ is where the patterned spinodal :func:`~gelphase.twod.stability.chi_spinodal_pat
 term :math:`T` of the growth rate grows with ``G`` and ``K``), so the boundary is one curve
 :math:`G_\mathrm{sp}(\bar\phi)`: the homogeneous state is unstable below it. It is found by
 bisection in :math:`\log G` at each of :data:`SPINODAL_POINTS` values of ``phi_mean`` across
-the map and left out (NaN) where it does not cross the map's ``G`` range.
+the map and left out (NaN) where it does not cross the map's ``G`` range. The growth rates of
+the isotropic base state are the same in every direction; for the confined one the spinodal and
+:math:`k_*` are those of the most unstable of :data:`DIRECTIONS` directions from X1 to X2.
 
 Like :mod:`gelphase.figures.twod`, the functions build figures without pyplot.
 """
@@ -48,8 +50,8 @@ from numpy.typing import NDArray
 from ..model.specs import ParameterError
 from .style import PAPER_STYLE
 
-__all__ = ["morphology_map", "pattern_length_2d", "spinodal_stiffness", "MORPHOLOGY_STYLE",
-           "SPINODAL_POINTS"]
+__all__ = ["morphology_map", "pattern_length_2d", "spinodal_stiffness", "fastest_mode",
+           "MORPHOLOGY_STYLE", "SPINODAL_POINTS", "DIRECTIONS"]
 
 #: colour and marker of each morphology (:data:`gelphase.twod.analysis.MORPHOLOGIES`)
 MORPHOLOGY_STYLE: dict[str, dict[str, Any]] = {
@@ -62,6 +64,8 @@ MORPHOLOGY_STYLE: dict[str, dict[str, Any]] = {
 
 #: number of ``phi_mean`` values at which the spinodal curve is computed
 SPINODAL_POINTS = 161
+#: number of wavevector directions searched for the confined base state (from X1 to X2)
+DIRECTIONS = 13
 
 #: style of the 2D spinodal curve
 _SPINODAL_STYLE: dict[str, Any] = {"color": "k", "lw": 1.3, "ls": "-"}
@@ -192,6 +196,39 @@ def _stability_options(ds: xr.Dataset) -> dict[str, Any]:
             "couple_modulus": float(ds.attrs.get("couple_modulus", DEFAULT_COUPLE_MODULUS))}
 
 
+def _angles(base: str) -> tuple[float | None, ...]:
+    """Directions of the reference wavevector over which the modes are searched.
+
+    The isotropic base state has the same growth rates in every direction (None: along X1);
+    the confined one ``diag(J, 1)`` is symmetric about its axes, so the directions from X1 to
+    X2 cover it (:data:`DIRECTIONS` of them).
+    """
+    return (None,) if base == "isotropic" else tuple(np.linspace(0.0, 0.5 * np.pi, DIRECTIONS))
+
+
+def fastest_mode(values: Mapping[str, Any], *, base: str, couple_modulus: float
+                 ) -> tuple[NDArray, NDArray]:
+    """Lab wavenumber :math:`k_*` and growth rate of the fastest-growing mode over directions.
+
+    :func:`~gelphase.twod.stability.most_unstable_wavenumber` (``frame="lab"``) in the
+    direction where its growth rate is largest (:func:`_angles`); ``values`` are the
+    parameters (arrays broadcast).
+    """
+    from ..twod.stability import most_unstable_wavenumber
+
+    best_k = best_s = None
+    for angle in _angles(base):
+        k, s = most_unstable_wavenumber(values, base=base, couple_modulus=couple_modulus,
+                                        angle=angle, frame="lab")
+        k, s = np.asarray(k, float), np.asarray(s, float)
+        if best_s is None:
+            best_k, best_s = k, s
+        else:
+            better = s > best_s
+            best_k, best_s = np.where(better, k, best_k), np.where(better, s, best_s)
+    return best_k, best_s
+
+
 def spinodal_stiffness(
     phi_mean: NDArray, G_range: tuple[float, float], values: Mapping[str, Any], *,
     base: str, couple_modulus: float, tied: tuple[str, ...] = ("G",),
@@ -201,7 +238,8 @@ def spinodal_stiffness(
     The ``G`` in ``G_range`` (and with it every field in ``tied``, e.g. ``K`` for ``"G=K"``)
     where :func:`~gelphase.twod.stability.chi_spinodal_patterned` equals ``values["chi"]``, by
     bisection in :math:`\log G`; NaN where the spinodal does not cross ``G_range`` (stable at
-    the lower end or unstable at the upper end).
+    the lower end or unstable at the upper end). For the confined base state the spinodal is
+    the lowest over the directions of the wavevector (:data:`DIRECTIONS` from X1 to X2).
 
     Parameters
     ----------
@@ -224,8 +262,9 @@ def spinodal_stiffness(
 
     def excess(G: NDArray) -> NDArray:
         stiff = {name: G for name in tied}
-        return chi_spinodal_patterned(params, phi_mean=phi, base=base,
-                                      couple_modulus=couple_modulus, **stiff) - chi
+        return np.min([chi_spinodal_patterned(params, phi_mean=phi, base=base, angle=angle,
+                                              couple_modulus=couple_modulus, **stiff)
+                       for angle in _angles(base)], axis=0) - chi
 
     lo = np.full(phi.shape, math.log(G_range[0]))
     hi = np.full(phi.shape, math.log(G_range[1]))
@@ -465,8 +504,8 @@ def pattern_length_2d(
     standard deviation over the complete realisations (NaN for uniform fields: not drawn);
     filled where every realisation is arrested (``arrested_mean == 1``), open otherwise. The
     dashed line of the same colour is :math:`2\pi/k_*` of the 2D linear stability analysis
-    (:func:`~gelphase.twod.stability.most_unstable_wavenumber`, lab frame, the runs' base
-    state) where the homogeneous state is unstable. With ``one_d``, the mean ``pattern_length``
+    (:func:`fastest_mode`: :func:`~gelphase.twod.stability.most_unstable_wavenumber`, lab
+    frame, the runs' base state, the fastest direction) where the homogeneous state is unstable. With ``one_d``, the mean ``pattern_length``
     (``L / N``) at the last output time of a collated 1D sweep at the same parameters (flux
     ``"A"``; other dimensions selected at the values of the 2D points), grey squares.
 
@@ -497,8 +536,6 @@ def pattern_length_2d(
         not a collated sweep over 1D runs with a dimension ``G``, a selection is not a value of
         its dataset or two dimensions besides ``G`` keep several values.
     """
-    from ..twod.stability import most_unstable_wavenumber
-
     ds = _check_collated(collated, "pattern_length_2d")
     if one_d is not None:
         one_d = _check_one_d(one_d)
@@ -544,7 +581,7 @@ def pattern_length_2d(
             point = _point_values(d)
             params = {k_: v for k_, v in point.items() if k_ not in tied}
             stiff = {name: G_fine for name in tied}
-            k_star, s_max = most_unstable_wavenumber(params, frame="lab", **stiff, **options)
+            k_star, s_max = fastest_mode({**params, **stiff}, **options)
             k_star, s_max = np.broadcast_to(k_star, G_fine.shape), np.broadcast_to(s_max, G_fine.shape)
             with np.errstate(divide="ignore", invalid="ignore"):
                 lam = np.where((s_max > 0) & (k_star > 0), 2 * np.pi / k_star, np.nan)
