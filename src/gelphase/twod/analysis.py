@@ -1266,7 +1266,7 @@ def classify(
     3. One phase percolates (or, if neither does, the one with the larger area): it is the
        matrix, the other phase is dispersed in isolated domains. They are droplets if they are
        compact: the area-weighted mean ellipse fill ratio of the dispersed domains
-       (:class:`Domain`) is ``>=`` :data:`DROPLET_FILL` (0.5). Discs and ellipses give 1, two
+       (:class:`Domain`) is ``>=`` :data:`DROPLET_FILL` (0.7). Discs and ellipses give 1, two
        touching discs 0.89, the tortuous domains of a labyrinth much less. Then
        ``"droplets"`` if the dispersed phase is the solvent-rich one, ``"inverse droplets"``
        if it is the network-rich one; otherwise ``"bicontinuous"`` (a labyrinth whose minority
