@@ -158,6 +158,7 @@ def test_demo_writes_all_figures(tmp_path, capsys, monkeypatch):
     stems += [f"{stem}_A" for stem in ("fig4_local_coarsening", "fig6_nonlocal_stress",
                                        "fig7_nonlocal_dynamics", "fig8_nonlocal_coarsening",
                                        "fig9_pattern_selection")]
+    stems += ["fig11_two_dimensions"]
     expected = {f"{stem}.{ext}" for stem in stems for ext in ("png", "pdf")}
     expected |= {"report.md", "report.html"}
     assert expected <= names

@@ -14,7 +14,8 @@ TINY = dataclasses.replace(
     rp.SCALES["demo"], name="tiny", L_local=60.0, L_nonlocal=50.0, t_end=300.0, per_decade=2,
     realisations=2, G_counts=(0.0, 0.02), G_coarsening=(0.01, 0.1), chi_coarsening=(3.0,),
     G_kymograph_nonlocal=(0.1,), ell_profiles=(0.0, 2.0), G_checks=(0.1,), check_realisations=2,
-    pattern_G=(0.1,), pattern_dx=1.0, pattern_n=4, window_local=40.0, window_nonlocal=40.0)
+    pattern_G=(0.1,), pattern_dx=1.0, pattern_n=4, window_local=40.0, window_nonlocal=40.0,
+    twod_L=6.0, twod_t_end=60.0, twod_phi_mean=(0.5,), twod_G=(0.01, 0.3), twod_ell=(2.0,))
 
 
 # ----------------------------------------------------------------------------- synthetic data
@@ -462,8 +463,12 @@ PAPER_MODULI = (1e-4, 3e-4, 1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3)
 
 
 def test_every_reproduction_sweep_fast_forwards_arrested_runs():
+    """Every 1D sweep of a reproduction fast-forwards; 2D runs have no fast-forward."""
     for name in rp.SCALES:
         for sweep, spec in rp.sweep_specs(rp.SCALES[name], flux=("A", "B")).items():
+            if spec.dims == 2:
+                assert spec.solver.fast_forward is False, (name, sweep)
+                continue
             assert spec.solver.fast_forward is True, (name, sweep)
             assert spec.tasks(".")[0].simulation["fast_forward"] is True
 

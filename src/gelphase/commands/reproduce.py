@@ -35,7 +35,7 @@ def add_arguments(p: argparse.ArgumentParser, default_scale: str = "demo",
                         "paper-slice (figure 8 at chi = 3 at the paper's sizes, 3 realisations; "
                         "~1-1.5 h on 2 cores)")
     p.add_argument("--figures", default="all", metavar="LIST",
-                   help="comma-separated figure numbers among 2-10 (default all those the scale "
+                   help="comma-separated figure numbers among 2-11 (default all those the scale "
                         "draws; 9 is pattern selection, 10 strain stiffening)")
     p.add_argument("--flux", choices=("A", "B", "both"), default="A",
                    help="flux form(s) simulated (default A, the flux the paper writes; figure 4A "

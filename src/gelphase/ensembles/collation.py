@@ -67,7 +67,7 @@ _DOCS_2D = {
     "free_energy": "discrete free energy (per unit depth)",
     "arrest_time": "earliest output time from which the domain count keeps its final value "
                    "(NaN: still coarsening at t_end)",
-    "arrested": "1 if the domain count is arrested at t_end, else 0",
+    "arrested": "1 if the domain count is arrested at t_end, else 0 (also 0 without domains)",
     "arrested_length": "peak_wavelength at the last output time of an arrested run (NaN: not arrested)",
 }
 
@@ -171,7 +171,8 @@ def _read_run_2d(path: Path, n_times: int, fields: bool) -> _RunData:
             series[name] = _padded(result[name].values, n_times)
         info.update({name: result.attrs[name] for name in _ANALYSIS_ATTRS})
         if scalars["status"] == "complete":
-            arrested = int(result.attrs["arrested"])
+            # a run without domains at its last output time has no pattern to arrest
+            arrested = int(result.attrs["arrested"]) if result["domain_count"].values[-1] > 0 else 0
             derived["arrest_time"] = float(result.attrs["arrest_time"])
             derived["arrested"] = float(arrested)
             derived["arrested_length"] = float(result["peak_wavelength"].values[-1]) if arrested else np.nan

@@ -13,10 +13,13 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .. import ensembles
 
-__all__ = ["B1_SECONDS", "P1_SECONDS", "T_EXPONENT", "G_EXPONENT", "run_cost", "CostEstimate",
-           "estimate_cost", "format_estimate"]
+__all__ = ["B1_SECONDS", "P1_SECONDS", "T_EXPONENT", "G_EXPONENT", "TWOD_SECONDS",
+           "TWOD_G_EXPONENT", "run_cost", "run_cost_2d", "CostEstimate", "estimate_cost",
+           "format_estimate"]
 
 
 #: measured cost of reference problem B1 (L = 1000, dx = 0.5, ell = 2, t = 1e5), seconds
@@ -59,6 +62,32 @@ def run_cost(params: Mapping[str, Any], L: float, dx: float, t_end: float) -> fl
     return cost
 
 
+#: measured cost of the 2D benchmark case (32 x 32, dx = 0.5, phi_mean 0.4, chi 3,
+#: G = K = 0.05, ell 2, noise to t = 300), seconds (benchmarks/RESULTS.md, "2D solver", part 5)
+TWOD_SECONDS = 47.0
+
+
+#: exponent of the stiffness dependence of 2D runs, cost ~ (G / 0.05)**-TWOD_G_EXPONENT: soft
+#: networks separate into sharper domains, whose Newton systems need more GMRES iterations
+#: (about 450 s at G = 1e-3, docs/twod.md)
+TWOD_G_EXPONENT = 0.58
+
+
+def run_cost_2d(params: Mapping[str, Any], L: tuple[float, float], dx: float | tuple[float, float],
+                t_end: float) -> float:
+    """Estimated wall time (s, one core) of one 2D run, scaled from the 2D benchmark case.
+
+    ``TWOD_SECONDS * (points / 1024) * (t_end / 300) * (G / 0.05)**-TWOD_G_EXPONENT`` (G taken
+    at least 1e-4): linear in the grid points (transforms of these sizes) and, once the
+    mixture has separated, in time (the step size stays about constant). A crude model from
+    three measurements; homogeneous states that are stable cost far less.
+    """
+    d1, d2 = (dx, dx) if np.ndim(dx) == 0 else dx
+    points = (float(L[0]) / float(d1)) * (float(L[1]) / float(d2))
+    G = max(float(params.get("G", 0.05)), 1e-4)
+    return TWOD_SECONDS * points / 1024.0 * max(float(t_end), 30.0) / 300.0 * (G / 0.05) ** -TWOD_G_EXPONENT
+
+
 @dataclasses.dataclass
 class CostEstimate:
     """Estimated cost of a set of sweeps (runs not yet done only)."""
@@ -82,7 +111,12 @@ def estimate_cost(specs: Mapping[str, ensembles.SweepSpec], directory: str | os.
     runs, pending, seconds, disk = {}, {}, {}, {}
     for name, spec in specs.items():
         n_t = spec.output_times().size
-        N = spec.grid.L / spec.grid.dx
+        twod = spec.dims == 2
+        if twod:
+            d1, d2 = (spec.grid.dx, spec.grid.dx) if np.ndim(spec.grid.dx) == 0 else spec.grid.dx
+            N = 4 * (spec.grid.L[0] / d1) * (spec.grid.L[1] / d2)  # J, u1, u2, p per point
+        else:
+            N = spec.grid.L / spec.grid.dx
         ft = spec.time.field_times
         rows = n_t if ft == "all" else len(ft) + 1
         runs[name] = spec.n_runs
@@ -94,7 +128,12 @@ def estimate_cost(specs: Mapping[str, ensembles.SweepSpec], directory: str | os.
                                                                n_times=task.n_times).done:
                 continue
             pending[name] += 1
-            seconds[name] += run_cost(task.parameters, spec.grid.L, spec.grid.dx, spec.time.t_end or 1e5)
+            if twod:
+                seconds[name] += run_cost_2d(task.parameters, spec.grid.L, spec.grid.dx,
+                                             spec.time.t_end or 300.0)
+            else:
+                seconds[name] += run_cost(task.parameters, spec.grid.L, spec.grid.dx,
+                                          spec.time.t_end or 1e5)
             disk[name] += 2 * 8 * N * rows + 64 * n_t
     return CostEstimate(runs, pending, seconds, disk)
 

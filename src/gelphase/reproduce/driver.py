@@ -74,7 +74,7 @@ def reproduce(directory: str | os.PathLike, scale: Scale | str = "demo", *,
         sweeps under ``data/<scale>/``.
     scale : Scale or {"demo", "medium", "paper", "paper-slice"}
     figures : sequence of int, optional
-        Figure numbers (2-10; default: all those the scale draws, ``Scale.figures``).
+        Figure numbers (2-11; default: all those the scale draws, ``Scale.figures``).
     flux : sequence of {"A", "B"}
         Flux forms (figures are written for each).
     workers, scheduler, serial, progress
@@ -174,6 +174,16 @@ def reproduce(directory: str | os.PathLike, scale: Scale | str = "demo", *,
             stem = f"fig10_strain_stiffening_{f}"
             written.append(_save(figure10_stiffening(lengths, bands, spin, flux=f), out, stem, log))
             sections.append(stiffening_section(lengths, bands, spin, flux=f, figure=stem))
+
+    if 11 in figures:
+        from ..figures.two_dimensions import figure11_twod
+        from .twod import twod_section
+
+        runs11 = load_runs(data_dir / "fig11_twod")
+        stem = "fig11_two_dimensions"
+        written.append(_save(figure11_twod(collated["fig11_twod"], runs11,
+                                           collated.get("fig8_coarsening")), out, stem, log))
+        sections.append(twod_section(collated["fig11_twod"], figure=stem))
 
     if scale.figures and 8 in figures:  # a slice of figure 8: L_patt against the smaller scales
         from .slice import other_scales, slice_section

@@ -65,6 +65,16 @@ class Scale:
         G = K of its simulations (a subset of ``G_coarsening``).
     stiffening_pattern_G : tuple of float
         G = K of its stable bands and equilibrium periods.
+    twod_L, twod_dx : float
+        Side of the square reference cell and grid spacing of the 2D runs (figure 11, beyond
+        the paper; ``twod_L = 0``: the scale has no 2D part).
+    twod_t_end : float
+        Final time of the 2D runs.
+    twod_phi_mean, twod_G, twod_ell : tuple of float
+        Axes of the 2D sweep (mean network fraction, G = K, ell), at chi = 3 in an isotropic
+        cell.
+    twod_realisations : int
+        Realisations per point of the 2D sweep.
     figures : tuple of int
         The figures this scale can draw (empty: all of them); ``reproduce`` draws these by
         default and refuses others.
@@ -98,6 +108,13 @@ class Scale:
     stiffening_Jm: tuple[float, ...] = ()
     stiffening_G: tuple[float, ...] = ()
     stiffening_pattern_G: tuple[float, ...] = ()
+    twod_L: float = 0.0
+    twod_dx: float = 0.5
+    twod_t_end: float = 0.0
+    twod_phi_mean: tuple[float, ...] = ()
+    twod_G: tuple[float, ...] = ()
+    twod_ell: tuple[float, ...] = ()
+    twod_realisations: int = 1
     figures: tuple[int, ...] = ()
     sweeps: tuple[str, ...] = ()
 
@@ -135,6 +152,8 @@ SCALES: dict[str, Scale] = {
                 "coarse grid (dx = 1)"),
         stiffening_Jm=(10.0, 30.0), stiffening_G=(1e-3, 0.01, 0.1),
         stiffening_pattern_G=(1e-3, 0.01, 0.1),
+        twod_L=8.0, twod_dx=0.5, twod_t_end=300.0, twod_phi_mean=(0.3, 0.5),
+        twod_G=(0.01, 0.1), twod_ell=(2.0,), twod_realisations=1,
     ),
     "medium": Scale(
         name="medium", L_local=2000.0, L_nonlocal=2000.0, dx=0.5, t_end=1e7, per_decade=10,
@@ -147,6 +166,8 @@ SCALES: dict[str, Scale] = {
                 "realisations instead of 100: trends are resolved, error bars are wide"),
         stiffening_Jm=(10.0, 20.0, 50.0), stiffening_G=(1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3),
         stiffening_pattern_G=(1e-3, 0.01, 0.03, 0.1, 0.3),
+        twod_L=16.0, twod_dx=0.5, twod_t_end=300.0, twod_phi_mean=(0.2, 0.3, 0.4, 0.5, 0.6),
+        twod_G=(1e-3, 0.01, 0.1), twod_ell=(2.0,), twod_realisations=2,
     ),
     "paper": Scale(
         name="paper", L_local=1e4, L_nonlocal=2e4, dx=0.5, t_end=1e8, per_decade=10,
@@ -160,6 +181,10 @@ SCALES: dict[str, Scale] = {
                 "in the paper and are gelphase's choice"),
         stiffening_Jm=(10.0, 20.0, 50.0), stiffening_G=(1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3),
         stiffening_pattern_G=(1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3),
+        # the 2D part: the morphology map of examples/twod_morphology.toml
+        twod_L=16.0, twod_dx=0.5, twod_t_end=300.0,
+        twod_phi_mean=(0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6),
+        twod_G=(1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3), twod_ell=(2.0, 0.0), twod_realisations=2,
     ),
 }
 

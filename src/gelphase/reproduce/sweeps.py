@@ -16,6 +16,8 @@ sweep                     content
 ``check_resolution``      as fig8 at chi = 3 for two G = K, at half the grid spacing
 ``fig10_stiffening``      as fig8 at chi = 3 for Gent networks: J_m x G = K, many realisations
                           (the strain-stiffening figure, beyond the paper)
+``fig11_twod``            2D runs (square isotropic cell, chi = 3): ell x phi_mean x G = K
+                          (the 2D morphology figure, beyond the paper)
 ========================  =======================================================================
 """
 
@@ -31,7 +33,7 @@ __all__ = ["ALL_FIGURES", "ROOT_SEED", "FAST_FORWARD", "FIGURE_SWEEPS", "sweep_s
 
 
 #: figure numbers that :func:`reproduce` can write
-ALL_FIGURES: tuple[int, ...] = (2, 3, 4, 5, 6, 7, 8, 9, 10)
+ALL_FIGURES: tuple[int, ...] = (2, 3, 4, 5, 6, 7, 8, 9, 10, 11)
 
 
 #: root seed of every sweep's initial noise
@@ -55,6 +57,21 @@ def _spec(name: str, scale: Scale, parameters: dict[str, Any], axes: dict[str, l
                  "field_times": field_times if field_times == "all" else list(field_times)},
         "initial": {"noise": 1e-3},
         "solver": {"name": "bdf", "checkpoint_interval": 600.0, "fast_forward": FAST_FORWARD},
+    }, source=name)
+
+
+def _spec_2d(name: str, scale: Scale) -> ensembles.SweepSpec:
+    """The 2D sweep of a scale: spinodal decomposition from noise in a square isotropic cell
+    (the 2D model: stress "variational", flux "A"; ``examples/twod_morphology.toml``)."""
+    return ensembles.parse_sweep({
+        "sweep": {"name": name, "realisations": scale.twod_realisations, "seed": ROOT_SEED},
+        "parameters": {"chi": 3.0, "stress": "variational"},
+        "axes": {"ell": list(scale.twod_ell), "phi_mean": list(scale.twod_phi_mean),
+                 "G=K": list(scale.twod_G)},
+        "grid": {"L": [float(scale.twod_L)] * 2, "dx": float(scale.twod_dx), "base": "isotropic"},
+        "time": {"t_end": float(scale.twod_t_end), "per_decade": 10},
+        "initial": {"noise": 1e-3},
+        "solver": {"rtol": 1e-5, "atol": 1e-7, "checkpoint_interval": 600.0},
     }, source=name)
 
 
@@ -102,6 +119,8 @@ def sweep_specs(scale: Scale, flux: Sequence[str] = ("A",)) -> dict[str, ensembl
             {"flux": flux, "Jm": list(scale.stiffening_Jm), "G=K": list(scale.stiffening_G)},
             realisations=scale.realisations, L=scale.L_nonlocal),
     }
+    if scale.twod_L > 0:
+        specs["fig11_twod"] = _spec_2d("fig11_twod", scale)
     if scale.sweeps:
         specs = {name: spec for name, spec in specs.items() if name in scale.sweeps}
     return specs
@@ -116,6 +135,7 @@ FIGURE_SWEEPS: dict[int, tuple[str, ...]] = {
     8: ("fig8_coarsening", "check_domain_size", "check_resolution"),
     9: ("fig8_coarsening",),
     10: ("fig8_coarsening", "fig10_stiffening"),
+    11: ("fig8_coarsening", "fig11_twod"),
 }
 
 
@@ -126,5 +146,6 @@ def sweeps_for(figures: Sequence[int], scale: Scale | None = None) -> list[str]:
     if scale is not None and scale.sweeps:
         wanted &= set(scale.sweeps)
     order = ("fig4_kymographs", "fig4_counts", "fig6_profiles", "fig7_kymographs",
-             "fig8_coarsening", "check_domain_size", "check_resolution", "fig10_stiffening")
+             "fig8_coarsening", "check_domain_size", "check_resolution", "fig10_stiffening",
+             "fig11_twod")
     return [name for name in order if name in wanted]

@@ -1,0 +1,142 @@
+r"""The 2D part of a reproduction (beyond the paper): the report's section on figure 11.
+
+The sweep ``fig11_twod`` (:func:`gelphase.reproduce.sweeps.sweep_specs`) runs spinodal
+decomposition from noise in square isotropic 2D cells at chi = 3 over ``ell``, ``phi_mean`` and
+``G = K``; ``gelphase collate`` analyses every run with :func:`gelphase.twod.analysis.analyse`
+(domains with periodic wrap, lab-frame structure factor, morphology, arrest). This module turns
+the collated data into the report's statement:
+
+* :func:`twod_table`: per point, the most frequent morphology at t_end (and how many
+  realisations share it), the domain count, the pattern length ``2 pi / k_peak`` (lab frame),
+  the arrested fraction, and the 2D linear prediction (growth rate and ``2 pi / k*``,
+  :mod:`gelphase.twod.stability` with the runs' couple modulus);
+* :func:`twod_section`: the table and the plain statement of what 2D shows that 1D cannot.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from ..twod import stability as st2
+from ..twod.analysis import MORPHOLOGIES
+from .report import ReportSection
+
+__all__ = ["twod_table", "twod_section"]
+
+
+def _points(ds: xr.Dataset) -> list[dict[str, Any]]:
+    dims = [d for d in ("ell", "phi_mean", "G") if d in ds.dims]
+    out = []
+    for idx in np.ndindex(*(ds.sizes[d] for d in dims)):
+        out.append({d: float(ds[d].values[i]) for d, i in zip(dims, idx)} | {"_index": dict(zip(dims, idx))})
+    return out
+
+
+def _linear(point: dict[str, Any], ds: xr.Dataset) -> tuple[float, float]:
+    """Largest growth rate and 2 pi / k* (lab frame) of the homogeneous isotropic state."""
+    params = {"phi_mean": point.get("phi_mean", 0.4), "chi": 3.0, "G": point.get("G", 0.01),
+              "K": point.get("G", 0.01), "ell": point.get("ell", 2.0), "stress": "variational"}
+    eta = float(ds.attrs.get("couple_modulus", 1.0))
+    k_lab, s_max = st2.most_unstable_wavenumber(params, base=str(ds.attrs.get("base", "isotropic")),
+                                               direction=1, frame="lab", couple_modulus=eta)
+    k_lab, s_max = float(np.squeeze(k_lab)), float(np.squeeze(s_max))
+    lam = 2 * math.pi / k_lab if s_max > 0 and k_lab > 0 else math.nan
+    return s_max, lam
+
+
+def twod_table(collated: xr.Dataset) -> list[dict[str, Any]]:
+    """One row per sweep point: coordinates, morphology, counts, lengths, arrest, linear theory."""
+    rows = []
+    last = collated.isel(time=-1)
+    for point in _points(collated):
+        at = last.isel(point["_index"])
+        code = int(at["morphology_mode"].values) if "morphology_mode" in at else -1
+        kind = MORPHOLOGIES[code] if 0 <= code < len(MORPHOLOGIES) else "no data"
+        s_max, lam = _linear(point, collated)
+        rows.append({
+            **{k: v for k, v in point.items() if k != "_index"},
+            "morphology": kind,
+            "fraction": float(at["morphology_fraction"].values) if "morphology_fraction" in at else math.nan,
+            "domains": float(at["domain_count_mean"].values),
+            "length": float(at["peak_wavelength_mean"].values),
+            "length_std": float(at["peak_wavelength_std"].values),
+            "arrested": float(at["arrested_mean"].values) if "arrested_mean" in at else math.nan,
+            "s_max": s_max, "fastest_wavelength": lam,
+        })
+    return rows
+
+
+def _by_phi(separated: list[dict[str, Any]]) -> str:
+    """Which morphologies the separated points of each phi_mean took, in words."""
+    if not separated:
+        return "No point had separated by t_end."
+    seen: dict[float, set[str]] = {}
+    for r in separated:
+        seen.setdefault(r.get("phi_mean", math.nan), set()).add(r["morphology"])
+    parts = [f"{' and '.join(sorted(k))} at phi_mean = {phi:g}" for phi, k in sorted(seen.items())]
+    return "Here: " + "; ".join(parts) + "."
+
+
+def _fmt(x: float, spec: str = ".3g") -> str:
+    return "-" if not math.isfinite(x) else format(x, spec)
+
+
+def twod_section(collated: xr.Dataset, one_d: xr.Dataset | None = None,
+                 figure: str = "") -> ReportSection:
+    """The report's section on the 2D runs: table and plain statement."""
+    rows = twod_table(collated)
+    t_end = float(collated["time"].values[-1])
+    L = collated.attrs.get("L1", float("nan"))
+    N = collated.attrs.get("N1", "?")
+    for r in rows:
+        if r["morphology"] in ("uniform", "no data"):
+            r["length"] = r["length_std"] = r["arrested"] = math.nan
+    table = [[_fmt(r.get("ell", math.nan), "g"), _fmt(r.get("phi_mean", math.nan), "g"),
+              _fmt(r.get("G", math.nan), "g"), r["morphology"]
+              + ("" if not math.isfinite(r["fraction"]) or r["fraction"] == 1 else f" ({r['fraction']:.0%})"),
+              _fmt(r["domains"], ".2g"),
+              "-" if not math.isfinite(r["length"]) else f"{r['length']:.3g} ± {_fmt(r['length_std'], '.2g')}",
+              _fmt(r["fastest_wavelength"]), _fmt(r["s_max"], ".2g"), _fmt(r["arrested"], ".0%")]
+             for r in rows]
+    kinds: dict[str, int] = {}
+    for r in rows:
+        kinds[r["morphology"]] = kinds.get(r["morphology"], 0) + 1
+    summary = ", ".join(f"{n} {k}" for k, n in sorted(kinds.items(), key=lambda kv: -kv[1]))
+    separated = [r for r in rows if r["morphology"] not in ("uniform", "no data")]
+    unstable = [r for r in rows if r["s_max"] > 0]
+    grown = sum(r["morphology"] not in ("uniform", "no data") for r in unstable)
+    stable_separated = sum(r["morphology"] not in ("uniform", "no data") for r in rows
+                           if not r["s_max"] > 0)
+    ratios = [r["length"] / r["fastest_wavelength"] for r in separated
+              if math.isfinite(r["length"]) and math.isfinite(r["fastest_wavelength"])]
+    paragraphs = [
+        f"2D runs in a square, freely swollen (isotropic) periodic cell of {L:g} x {L:g} reference "
+        f"units ({N} x {N} grid points), chi = 3, from noise to t = {t_end:g}, analysed at t_end "
+        f"(gelphase.twod.analysis: domains of each phase with periodic wrap, percolation, the "
+        f"lab-frame structure factor). Morphologies over the {len(rows)} points: {summary}.",
+        "What 2D shows that 1D cannot. In 1D every separated state is a sequence of layers; in "
+        "2D the same model chooses a topology: isolated domains of one phase in a percolating "
+        "matrix of the other ('droplets': solvent-rich domains in the network; 'inverse "
+        "droplets': network-rich domains in the solvent), both phases percolating "
+        "('bicontinuous'), or stripes. " + _by_phi(separated),
+        f"Linear stability in 2D: the homogeneous state is unstable at {len(unstable)} of "
+        f"{len(rows)} points; {grown} of them had separated by t_end (the others grow too "
+        f"slowly to separate from noise 1e-3 within t_end), and {stable_separated} of the "
+        f"linearly stable points separated. "
+        + (f"The 2D pattern length at t_end is {min(ratios):.2f} to {max(ratios):.2f} times the "
+           f"fastest-growing wavelength 2 pi / k* of the 2D analysis." if ratios else ""),
+        "Limits: the cells hold a few pattern wavelengths only and the runs stop long before the "
+        "1D runs do (the 2D solver's cost grows with the sharpness of the interfaces, "
+        "docs/model2d.md section 10); arrest in 2D is not established by these runs, and the "
+        "morphologies are those of the early, separated state.",
+    ]
+    return ReportSection(
+        title="Two dimensions: morphology and pattern length (beyond the paper)",
+        paragraphs=paragraphs,
+        header=["ell", "phi_mean", "G = K", "morphology at t_end", "domains", "L_patt 2D (lab)",
+                "2 pi / k* (2D)", "s_max (2D)", "arrested"],
+        rows=table, figure=figure)

@@ -1,0 +1,86 @@
+"""The 2D part of gelphase reproduce (figure 11): sweep, cost, figure and report section."""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+
+import numpy as np
+import pytest
+
+from gelphase import reproduce as rp
+from gelphase.reproduce.cost import TWOD_SECONDS, estimate_cost, run_cost_2d
+from gelphase.reproduce.running import load_runs
+from gelphase.twod import analysis as an
+from gelphase.twod import stability as st2
+
+from test_reproduce import TINY
+
+TINY_2D = dataclasses.replace(TINY, twod_phi_mean=(0.4, 0.5), figures=(11,))
+
+
+def test_each_scale_with_a_2d_part_has_its_2d_sweep():
+    for name in ("demo", "medium", "paper"):
+        scale = rp.SCALES[name]
+        spec = rp.sweep_specs(scale)["fig11_twod"]
+        assert spec.dims == 2
+        assert spec.grid.L == (scale.twod_L, scale.twod_L)
+        assert [float(v) for v in spec.axes["phi_mean"]] == list(scale.twod_phi_mean)
+        assert [float(v) for v in spec.axes["G=K"]] == list(scale.twod_G)
+        assert spec.time.t_end == scale.twod_t_end
+        assert spec.n_runs == (len(scale.twod_phi_mean) * len(scale.twod_G) * len(scale.twod_ell)
+                               * scale.twod_realisations)
+    assert "fig11_twod" not in rp.sweep_specs(rp.SCALES["paper-slice"])
+    assert rp.sweeps_for([11]) == ["fig8_coarsening", "fig11_twod"]
+
+
+def test_2d_cost_model_scales_with_points_time_and_stiffness():
+    base = {"G": 0.05}
+    assert run_cost_2d(base, (16.0, 16.0), 0.5, 300.0) == pytest.approx(TWOD_SECONDS)
+    assert run_cost_2d(base, (32.0, 16.0), 0.5, 300.0) == pytest.approx(2 * TWOD_SECONDS)
+    assert run_cost_2d(base, (16.0, 16.0), (0.25, 0.5), 600.0) == pytest.approx(4 * TWOD_SECONDS)
+    assert run_cost_2d({"G": 1e-3}, (16.0, 16.0), 0.5, 300.0) > 8 * TWOD_SECONDS
+    est = estimate_cost({"fig11_twod": rp.sweep_specs(rp.SCALES["medium"])["fig11_twod"]})
+    scale = rp.SCALES["medium"]
+    expected = scale.twod_realisations * len(scale.twod_ell) * sum(
+        run_cost_2d({"G": g}, (scale.twod_L,) * 2, scale.twod_dx, scale.twod_t_end)
+        for g in scale.twod_G for _ in scale.twod_phi_mean)
+    assert est.core_seconds["fig11_twod"] == pytest.approx(expected)
+    assert est.pending["fig11_twod"] == est.runs["fig11_twod"]
+
+
+def _fastest_growth(phi_mean, G):
+    """Largest growth rate over a fine grid of wavenumbers (isotropic base: any direction)."""
+    K = np.linspace(1e-3, 4.0, 4001)
+    p = dict(phi_mean=phi_mean, chi=3.0, G=G, K=G, ell=2.0, stress="variational")
+    return float(np.max(st2.growth_rate_wavevector(K, 0 * K, p, base="isotropic")))
+
+
+def test_2d_part_of_reproduce_end_to_end(tmp_path):
+    out = tmp_path / "out"
+    result = rp.reproduce(out, TINY_2D, serial=True, progress=False, log=lambda m: None)
+    assert result["figures"] == ["fig11_two_dimensions"]
+    for ext in ("png", "pdf"):
+        assert (out / f"fig11_two_dimensions.{ext}").stat().st_size > 1000
+    md = (out / "report.md").read_text()
+    section = md.split("## Two dimensions: morphology and pattern length (beyond the paper)")[1]
+    section = section.split("\n## ")[0]
+    rows = [line for line in section.splitlines() if re.match(r"^\| 2 \| 0\.[45] \|", line)]
+    assert len(rows) == len(TINY_2D.twod_phi_mean) * len(TINY_2D.twod_G)
+    # each row's morphology is the classification of its run's last field, recomputed here
+    runs = load_runs(out / "data" / "tiny" / "fig11_twod")
+    assert len(runs) == len(rows)
+    unstable = 0
+    for coords, ds in runs:
+        phi = ds["phi"].isel(time=-1).values
+        kind = an.classify(phi, an.grid_spacings(ds), stretches=an.mean_stretches(ds)).kind
+        row = next(r for r in rows if r.startswith(f"| 2 | {coords['phi_mean']:g} | {coords['G']:g} |"))
+        assert row.split("|")[4].strip().startswith(kind)
+        s = _fastest_growth(coords["phi_mean"], coords["G"])
+        unstable += s > 0
+        assert float(row.split("|")[8]) == pytest.approx(s, rel=0.05)
+        if kind == "uniform":  # no pattern length or arrest for a field without domains
+            assert row.split("|")[6].strip() == "-" and row.split("|")[9].strip() == "-"
+    assert f"the homogeneous state is unstable at {unstable} of {len(rows)} points" in section
+    kinds = {r.split("|")[4].strip() for r in rows}
+    assert "uniform" in kinds and kinds - {"uniform"}  # the stiff point stays uniform, a soft one separates
