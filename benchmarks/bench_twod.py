@@ -7,15 +7,20 @@ pair of the same grid, measured in the same process (machine noise cancels in th
 Part 2 integrates the benchmark case (phi_mean 0.4, chi 3, G = K = 0.05, ell 2, isotropic cell,
 noise 1e-3) from t = 0 to ``--t-end`` on N x N grids with the Fourier preconditioner re-linearised
 per step (``adaptive``, the default) and fixed at the mean state (``mean``), and prints steps,
-Newton and GMRES iterations and wall time, with the ratio of the two. On the smallest grid it
-also solves one Newton system with a dense LU of the assembled Jacobian (the direct solver;
-a pseudo-spectral Jacobian is dense, so no sparse direct solver applies) and reports the time
-against GMRES on the same system.
+Newton and GMRES iterations and wall time, with the ratio of the two.
+
+Part 3 solves one Newton system on ``--direct-size`` (default 24) with GMRES and with a dense
+direct solve of the assembled Jacobian (a pseudo-spectral Jacobian is dense, so no sparse
+direct solver applies) and reports both times and the size of the dense matrix.
 
 Part 4 runs the case to a separated state (``--separated-time``, default 300) and counts GMRES
 iterations of one Newton system there for both preconditioners and three step coefficients.
 
-    python benchmarks/bench_twod.py [--sizes 32 64 128] [--t-end 60] [--parts 1 2 3 4]
+Part 5 runs the same case with complex-step and with difference-quotient Jacobian-vector
+products in the steps and compares counts, wall time and the final fields.
+
+    python benchmarks/bench_twod.py [--sizes 32 64 128] [--t-end 60] [--parts 1 2 3 4 5]
+                                    [--direct-size 24] [--separated-size 32]
 """
 
 from __future__ import annotations
