@@ -84,3 +84,16 @@ def test_2d_part_of_reproduce_end_to_end(tmp_path):
     assert f"the homogeneous state is unstable at {unstable} of {len(rows)} points" in section
     kinds = {r.split("|")[4].strip() for r in rows}
     assert "uniform" in kinds and kinds - {"uniform"}  # the stiff point stays uniform, a soft one separates
+    assert f"All {len(rows)} runs reached t_end." in section
+    # a failed run is named with its point
+    from gelphase.reproduce import load_collated
+    from gelphase.reproduce.twod import twod_section
+
+    collated = load_collated(out / "data" / "tiny" / "fig11_twod")
+    status = collated["status"].values.copy()
+    status.flat[0] = 2
+    collated["status"] = (collated["status"].dims, status)
+    first = {d: float(collated[d].values[0]) for d in ("ell", "phi_mean", "G")}
+    text = " ".join(twod_section(collated).paragraphs)
+    assert (f"1 of {status.size} runs stopped before t_end and are left out of the statistics: "
+            f"ell = {first['ell']:g}, phi_mean = {first['phi_mean']:g}, G = {first['G']:g} (1).") in text

@@ -81,6 +81,25 @@ def _by_phi(separated: list[dict[str, Any]]) -> str:
     return "Here: " + "; ".join(parts) + "."
 
 
+def _failures(collated: xr.Dataset) -> str:
+    """How many runs failed, and where (a point without complete runs has no data)."""
+    if "status" not in collated:
+        return ""
+    status = np.asarray(collated["status"].values)
+    failed = int(np.sum(status == 2))
+    if failed == 0:
+        return f"All {status.size} runs reached t_end."
+    where = []
+    dims = [d for d in ("ell", "phi_mean", "G") if d in collated["status"].dims]
+    for point in _points(collated):
+        n = int(np.sum(np.asarray(collated["status"].isel(point["_index"]).values) == 2))
+        if n:
+            where.append(", ".join(f"{d} = {point[d]:g}" for d in dims) + f" ({n})")
+    return (f"{failed} of {status.size} runs stopped before t_end and are left out of the "
+            f"statistics: {'; '.join(where)}. The 2D solver stops when GMRES no longer converges "
+            "in strongly separated states of soft networks (docs/model2d.md, section 10).")
+
+
 def _fmt(x: float, spec: str = ".3g") -> str:
     return "-" if not math.isfinite(x) else format(x, spec)
 
@@ -129,6 +148,7 @@ def twod_section(collated: xr.Dataset, one_d: xr.Dataset | None = None,
         f"linearly stable points separated. "
         + (f"The 2D pattern length at t_end is {min(ratios):.2f} to {max(ratios):.2f} times the "
            f"fastest-growing wavelength 2 pi / k* of the 2D analysis." if ratios else ""),
+        _failures(collated),
         "Limits: the cells hold a few pattern wavelengths only and the runs stop long before the "
         "1D runs do (the 2D solver's cost grows with the sharpness of the interfaces, "
         "docs/model2d.md section 10); arrest in 2D is not established by these runs, and the "
