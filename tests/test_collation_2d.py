@@ -124,11 +124,15 @@ def test_collated_2d_series_are_the_analysis_of_each_run(reference):
             final = run.phi.isel(time=-1).transpose("X", "Y").values
             assert here.domain_count.values[-1] == domain_count(final)
             result = analyse(run)
+            network = analyse(run, phase="network")
+            result["network_domain_count"] = network["domain_count"]
             for name in COLLATED_NAMES_2D:
                 np.testing.assert_array_equal(here[name].values, result[name].values)
-            np.testing.assert_array_equal(here.arrest_time, result.attrs["arrest_time"])
-            assert here.arrested == result.attrs["arrested"]
-            if result.attrs["arrested"]:
+            # arrest: both phases' counts have stopped changing
+            np.testing.assert_array_equal(
+                here.arrest_time, max(result.attrs["arrest_time"], network.attrs["arrest_time"]))
+            assert here.arrested == (result.attrs["arrested"] and network.attrs["arrested"])
+            if here.arrested:
                 assert here.arrested_length == result.peak_wavelength.values[-1]
             else:
                 assert np.isnan(here.arrested_length)

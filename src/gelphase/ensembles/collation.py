@@ -37,6 +37,7 @@ _STATUS_CODES = {"missing": 0, "complete": 1, "failed": 2}
 #: :func:`gelphase.twod.analysis.analyse` of the run's fields)
 COLLATED_NAMES_2D: tuple[str, ...] = (
     "domain_count",
+    "network_domain_count",
     "mean_radius",
     "peak_wavelength",
     "morphology",
@@ -60,14 +61,16 @@ _DOCS_1D = {
 
 _DOCS_2D = {
     "domain_count": "number of domains of the solvent-rich phase (droplets)",
+    "network_domain_count": "number of domains of the network-rich phase (inverse droplets)",
     "mean_radius": "mean lab-frame equivalent radius sqrt(A / pi) of the domains (NaN without domains)",
     "peak_wavelength": "characteristic lab length 2 pi / k_peak of the radially averaged structure "
                        "factor (NaN for a uniform field)",
     "morphology": "morphology code, see flag_meanings (-1: no data)",
     "free_energy": "discrete free energy (per unit depth)",
-    "arrest_time": "earliest output time from which the domain count keeps its final value "
-                   "(NaN: still coarsening at t_end)",
-    "arrested": "1 if the domain count is arrested at t_end, else 0 (also 0 without domains)",
+    "arrest_time": "earliest output time from which the domain counts of both phases keep their "
+                   "final values (NaN: still coarsening at t_end)",
+    "arrested": "1 if the domain counts of both phases are arrested at t_end, else 0 (also 0 "
+                "without domains)",
     "arrested_length": "peak_wavelength at the last output time of an arrested run (NaN: not arrested)",
 }
 
@@ -164,16 +167,21 @@ def _read_run_2d(path: Path, n_times: int, fields: bool) -> _RunData:
     problem = ""
     try:
         result = analyse(ds) if nt else None
+        network = analyse(ds, phase="network") if nt else None
     except ParameterError as exc:  # fields the analysis cannot take: the run without its series
         result, problem = None, f"series left out, its fields cannot be analysed ({exc})"
     if result is not None:
+        result["network_domain_count"] = network["domain_count"]
         for name in COLLATED_NAMES_2D:
             series[name] = _padded(result[name].values, n_times)
         info.update({name: result.attrs[name] for name in _ANALYSIS_ATTRS})
         if scalars["status"] == "complete":
-            # a run without domains at its last output time has no pattern to arrest
-            arrested = int(result.attrs["arrested"]) if result["domain_count"].values[-1] > 0 else 0
-            derived["arrest_time"] = float(result.attrs["arrest_time"])
+            # arrested: the domain counts of both phases have stopped changing (one phase may be
+            # a single percolating matrix, whose count says nothing), and there are domains
+            both = int(result.attrs["arrested"]) and int(network.attrs["arrested"])
+            domains = result["domain_count"].values[-1] + network["domain_count"].values[-1] > 0
+            arrested = int(both and domains)
+            derived["arrest_time"] = float(max(result.attrs["arrest_time"], network.attrs["arrest_time"]))
             derived["arrested"] = float(arrested)
             derived["arrested_length"] = float(result["peak_wavelength"].values[-1]) if arrested else np.nan
     final = grid = None

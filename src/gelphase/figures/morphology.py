@@ -573,11 +573,15 @@ def pattern_length_2d(
             ok = np.isfinite(mean) & (mean > 0)
             ax.errorbar(G[ok], mean[ok], yerr=std[ok], fmt="none", ecolor=colour, capsize=2,
                         elinewidth=0.8)
-            for filled in (True, False):
+            labelled = False
+            for filled in (True, False):  # filled: arrested; one labelled line per group
                 use = ok & (arrested == filled)
+                if not use.any():
+                    continue
                 ax.plot(G[use], mean[use], ls="none", marker="o", ms=4, color=colour,
                         markerfacecolor=colour if filled else "white",
-                        label=label if filled or not (ok & arrested).any() else None)
+                        label=None if labelled else label)
+                labelled = True
             point = _point_values(d)
             params = {k_: v for k_, v in point.items() if k_ not in tied}
             stiff = {name: G_fine for name in tied}

@@ -71,11 +71,15 @@ def figure11_twod(collated: xr.Dataset, runs: Sequence[tuple[dict[str, Any], xr.
     with mpl.rc_context(PAPER_STYLE):
         fig = Figure(figsize=(2.9 * n_cols, 5.6 if shots else 2.9), layout="constrained")
         grid = fig.add_gridspec(2 if shots else 1, n_cols)
+        width = n_cols // n_top  # the top panels share the width of the snapshot row
+
+        def top(i):
+            return grid[0, i * width:(i + 1) * width]
         for i, ell in enumerate(ells):
-            ax = fig.add_subplot(grid[0, i])
+            ax = fig.add_subplot(top(i))
             select = {} if ell is None else {"ell": ell}
             morphology_map(collated, ax=ax, legend=(i == 0), **select)
-        ax = fig.add_subplot(grid[0, len(ells)])
+        ax = fig.add_subplot(top(len(ells)))
         phis = np.atleast_1d(collated["phi_mean"].values).astype(float) if "phi_mean" in collated.dims else None
         select = {}
         if phis is not None:

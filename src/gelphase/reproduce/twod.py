@@ -7,7 +7,7 @@ decomposition from noise in square isotropic 2D cells at chi = 3 over ``ell``, `
 the collated data into the report's statement:
 
 * :func:`twod_table`: per point, the most frequent morphology at t_end (and how many
-  realisations share it), the domain count, the pattern length ``2 pi / k_peak`` (lab frame),
+  realisations share it), the domain counts of both phases, the pattern length ``2 pi / k_peak`` (lab frame),
   the arrested fraction, and the 2D linear prediction (growth rate and ``2 pi / k*``,
   :mod:`gelphase.twod.stability` with the runs' couple modulus);
 * :func:`twod_section`: the table and the plain statement of what 2D shows that 1D cannot.
@@ -62,6 +62,8 @@ def twod_table(collated: xr.Dataset) -> list[dict[str, Any]]:
             "morphology": kind,
             "fraction": float(at["morphology_fraction"].values) if "morphology_fraction" in at else math.nan,
             "domains": float(at["domain_count_mean"].values),
+            "network_domains": float(at["network_domain_count_mean"].values)
+            if "network_domain_count_mean" in at else math.nan,
             "length": float(at["peak_wavelength_mean"].values),
             "length_std": float(at["peak_wavelength_std"].values),
             "arrested": float(at["arrested_mean"].values) if "arrested_mean" in at else math.nan,
@@ -117,7 +119,7 @@ def twod_section(collated: xr.Dataset, one_d: xr.Dataset | None = None,
     table = [[_fmt(r.get("ell", math.nan), "g"), _fmt(r.get("phi_mean", math.nan), "g"),
               _fmt(r.get("G", math.nan), "g"), r["morphology"]
               + ("" if not math.isfinite(r["fraction"]) or r["fraction"] == 1 else f" ({r['fraction']:.0%})"),
-              _fmt(r["domains"], ".2g"),
+              f"{_fmt(r['domains'], '.2g')} / {_fmt(r['network_domains'], '.2g')}",
               "-" if not math.isfinite(r["length"]) else f"{r['length']:.3g} ± {_fmt(r['length_std'], '.2g')}",
               _fmt(r["fastest_wavelength"]), _fmt(r["s_max"], ".2g"), _fmt(r["arrested"], ".0%")]
              for r in rows]
@@ -157,6 +159,7 @@ def twod_section(collated: xr.Dataset, one_d: xr.Dataset | None = None,
     return ReportSection(
         title="Two dimensions: morphology and pattern length (beyond the paper)",
         paragraphs=paragraphs,
-        header=["ell", "phi_mean", "G = K", "morphology at t_end", "domains", "L_patt 2D (lab)",
+        header=["ell", "phi_mean", "G = K", "morphology at t_end", "domains (solvent / network)",
+                "L_patt 2D (lab)",
                 "2 pi / k* (2D)", "s_max (2D)", "arrested"],
         rows=table, figure=figure)
