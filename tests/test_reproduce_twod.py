@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from gelphase import reproduce as rp
-from gelphase.reproduce.cost import TWOD_SECONDS, estimate_cost, run_cost_2d
+from gelphase.reproduce.cost import (TWOD_G_EXPONENT, TWOD_QUIET_FRACTION, TWOD_SECONDS,
+                                     TWOD_SEPARATION, estimate_cost, run_cost_2d)
 from gelphase.reproduce.running import load_runs
 from gelphase.twod import analysis as an
 from gelphase.twod import stability as st2
@@ -39,14 +40,21 @@ def test_2d_cost_model_scales_with_points_time_and_stiffness():
     assert run_cost_2d(base, (16.0, 16.0), 0.5, 300.0) == pytest.approx(TWOD_SECONDS)
     assert run_cost_2d(base, (32.0, 16.0), 0.5, 300.0) == pytest.approx(2 * TWOD_SECONDS)
     assert run_cost_2d(base, (16.0, 16.0), (0.25, 0.5), 600.0) == pytest.approx(4 * TWOD_SECONDS)
-    assert run_cost_2d({"G": 1e-3}, (16.0, 16.0), 0.5, 300.0) > 8 * TWOD_SECONDS
-    est = estimate_cost({"fig11_twod": rp.sweep_specs(rp.SCALES["medium"])["fig11_twod"]})
-    scale = rp.SCALES["medium"]
-    expected = scale.twod_realisations * len(scale.twod_ell) * sum(
-        run_cost_2d({"G": g}, (scale.twod_L,) * 2, scale.twod_dx, scale.twod_t_end)
-        for g in scale.twod_G for _ in scale.twod_phi_mean)
+    assert run_cost_2d({"G": 1e-3}, (16.0, 16.0), 0.5, 300.0) == pytest.approx(
+        TWOD_SECONDS * 50 ** TWOD_G_EXPONENT)
+    # a point that does not separate by t_end (stable, or s_max t_end < 7) costs little
+    unstable = dict(phi_mean=0.4, chi=3.0, G=0.05, K=0.05, ell=2.0)
+    assert run_cost_2d(unstable, (16.0, 16.0), 0.5, 300.0) == pytest.approx(TWOD_SECONDS)
+    for quiet in (dict(unstable, phi_mean=0.2), dict(unstable, G=1.0, K=1.0)):
+        assert _fastest_growth(quiet["phi_mean"], quiet["G"]) * 300.0 < TWOD_SEPARATION
+        assert run_cost_2d(quiet, (16.0, 16.0), 0.5, 300.0) == pytest.approx(
+            TWOD_QUIET_FRACTION * run_cost_2d({"G": quiet["G"]}, (16.0, 16.0), 0.5, 300.0))
+    spec = rp.sweep_specs(rp.SCALES["medium"])["fig11_twod"]
+    est = estimate_cost({"fig11_twod": spec})
+    expected = sum(run_cost_2d(task.parameters, spec.grid.L, spec.grid.dx, spec.time.t_end)
+                   for task in spec.tasks("."))
     assert est.core_seconds["fig11_twod"] == pytest.approx(expected)
-    assert est.pending["fig11_twod"] == est.runs["fig11_twod"]
+    assert est.pending["fig11_twod"] == est.runs["fig11_twod"] == 30
 
 
 def _fastest_growth(phi_mean, G):

@@ -18,7 +18,7 @@ import numpy as np
 from .. import ensembles
 
 __all__ = ["B1_SECONDS", "P1_SECONDS", "T_EXPONENT", "G_EXPONENT", "TWOD_SECONDS",
-           "TWOD_G_EXPONENT", "run_cost", "run_cost_2d", "CostEstimate", "estimate_cost",
+           "TWOD_G_EXPONENT", "TWOD_SEPARATION", "TWOD_QUIET_FRACTION", "run_cost", "run_cost_2d", "CostEstimate", "estimate_cost",
            "format_estimate"]
 
 
@@ -68,9 +68,14 @@ TWOD_SECONDS = 47.0
 
 
 #: exponent of the stiffness dependence of 2D runs, cost ~ (G / 0.05)**-TWOD_G_EXPONENT: soft
-#: networks separate into sharper domains, whose Newton systems need more GMRES iterations
-#: (about 450 s at G = 1e-3, docs/twod.md)
-TWOD_G_EXPONENT = 0.58
+#: networks separate into sharper domains, whose Newton systems need more GMRES iterations (a
+#: fit of 32 x 32 runs to t = 300 at G = 1e-3, 0.01, 0.05, 0.1; docs/reproduction.md, figure 11)
+TWOD_G_EXPONENT = 0.4
+
+#: a 2D run whose fastest mode grows by less than exp(TWOD_SEPARATION) by t_end (from noise
+#: 1e-3) stays near the homogeneous state and costs only this fraction of a separating run
+TWOD_SEPARATION = 7.0
+TWOD_QUIET_FRACTION = 0.02
 
 
 def run_cost_2d(params: Mapping[str, Any], L: tuple[float, float], dx: float | tuple[float, float],
@@ -79,13 +84,26 @@ def run_cost_2d(params: Mapping[str, Any], L: tuple[float, float], dx: float | t
 
     ``TWOD_SECONDS * (points / 1024) * (t_end / 300) * (G / 0.05)**-TWOD_G_EXPONENT`` (G taken
     at least 1e-4): linear in the grid points (transforms of these sizes) and, once the
-    mixture has separated, in time (the step size stays about constant). A crude model from
-    three measurements; homogeneous states that are stable cost far less.
+    mixture has separated, in time (the step size stays about constant); times
+    ``TWOD_QUIET_FRACTION`` if the homogeneous state does not separate by ``t_end`` (largest
+    2D growth rate ``s_max`` with ``s_max t_end < TWOD_SEPARATION``: stable, or too slow to
+    leave the noise; :func:`gelphase.twod.stability.most_unstable_wavenumber`). A crude model
+    from a few measurements (``docs/reproduction.md``, figure 11).
     """
+    from ..twod import stability as st2
+
     d1, d2 = (dx, dx) if np.ndim(dx) == 0 else dx
     points = (float(L[0]) / float(d1)) * (float(L[1]) / float(d2))
     G = max(float(params.get("G", 0.05)), 1e-4)
-    return TWOD_SECONDS * points / 1024.0 * max(float(t_end), 30.0) / 300.0 * (G / 0.05) ** -TWOD_G_EXPONENT
+    cost = TWOD_SECONDS * points / 1024.0 * max(float(t_end), 30.0) / 300.0 * (G / 0.05) ** -TWOD_G_EXPONENT
+    if "phi_mean" in params and "chi" in params:
+        keep = {k: v for k, v in params.items() if k not in ("flux",)}
+        keep.setdefault("stress", "variational")
+        _, s_max = st2.most_unstable_wavenumber(keep, base=str(params.get("base", "isotropic")),
+                                               direction=1)
+        if not float(np.max(s_max)) * float(t_end) >= TWOD_SEPARATION:
+            cost *= TWOD_QUIET_FRACTION
+    return cost
 
 
 @dataclasses.dataclass
