@@ -398,15 +398,14 @@ def test_plot_2d_snapshot_is_at_the_nearest_time(run, tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize("extra, message", [
-    (["--time", "3"], "time = 3.0 is outside the run: its output times go from 0 to 2, so "
-                      "0 <= time <= 2"),
+    (["--time", "3"], "--time 3 is outside the run: its output times go from 0 to 2"),
     (["--window", "0", "4"], "a 2D run; --window applies to 1D runs only (a 2D run is drawn whole)"),
     (["--panels", "0"], "--panels 0 is out of range: N >= 1"),
     (["--grid-lines", "-2"], "--grid-lines -2 is out of range: N >= 0"),
     (["--time", "1", "--panels", "3"], "--time and --panels exclude each other"),
     (["--fps", "3"], "--fps applies to the movie only: give --movie as well"),
-    (["--movie", "m.mp4"], "path = 'm.mp4': writing .mp4 needs the ffmpeg movie writer"),
-    (["--movie", "m.webm"], "path = 'm.webm' has the suffix '.webm'"),
+    (["--movie", "m.mp4"], "--movie m.mp4: writing .mp4 needs the ffmpeg movie writer"),
+    (["--movie", "m.webm"], "--movie m.webm has the suffix '.webm'"),
 ])
 def test_plot_2d_bad_options(run, tmp_path, monkeypatch, gelphase_cli, no_ffmpeg, extra, message):
     _, path = run

@@ -7,6 +7,9 @@ import errno
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from ..parameters import ParameterError
 from . import CommandError
 
 __all__ = ["add_parser", "run", "is_two_dimensional"]
@@ -110,10 +113,18 @@ def _plot_2d(ds: Any, args: argparse.Namespace, prefix: Path) -> list[str]:
             raise CommandError(f"{flag} {value} is out of range: N >= {minimum}")
     if not options["fps"] > 0:
         raise CommandError(f"--fps {options['fps']:g} is out of range: frames per second > 0")
+    if args.time is not None:
+        times = np.asarray(ds["time"].values, dtype=float)
+        if not times[0] <= args.time <= times[-1]:
+            raise CommandError(f"--time {args.time:g} is outside the run: its output times go from "
+                               f"{times[0]:g} to {times[-1]:g}")
     target = None
     if args.movie is not None:  # checked before anything is drawn
         given = prefix.parent / f"{prefix.name}_movie" if args.movie == _AUTO else Path(args.movie)
-        target = movie_writer(given)[0]
+        try:
+            target = movie_writer(given)[0]
+        except ParameterError as exc:  # name the flag, not the function's parameter
+            raise CommandError(str(exc).replace(f"path = {str(given)!r}", f"--movie {given}", 1)) from None
         if not target.parent.is_dir():
             raise FileNotFoundError(errno.ENOENT, "No such file or directory", str(target))
     if args.time is not None:
