@@ -33,7 +33,7 @@ import scipy.linalg
 
 from gelphase.twod.discretisation import Discretisation2D
 from gelphase.twod.grid import ReferenceGrid
-from gelphase.twod.integrator import KrylovNDF, _weights, consistent_state
+from gelphase.twod.integrator import KrylovNDF, _weights, consistent_state, initial_state
 from gelphase.twod.krylov import gmres
 
 PARAMS = dict(phi_mean=0.4, chi=3.0, G=0.05, K=0.05, ell=2.0)
@@ -78,10 +78,7 @@ def part1(sizes):
 
 def _integrate(n, t_end, adaptive):
     disc, J = _setup(n)
-    w = consistent_state(disc, J)
-    z0 = np.empty(disc.shape + (4,))
-    z0[..., 0] = disc.project(disc.fields(w[0], w[1]).J)
-    z0[..., 1:] = np.moveaxis(w, 0, -1)
+    z0 = initial_state(disc, J)
     integ = KrylovNDF(disc, 0.0, z0, rtol=1e-5, atol=1e-7, adaptive_preconditioner=adaptive)
     t0 = time.perf_counter()
     z = integ.advance(t_end)
@@ -148,10 +145,7 @@ def part3(n):
 def part4(n, t_sep):
     print(f"\npart 4: GMRES iterations in a separated state ({n} x {n}, the case run to t = {t_sep:g})")
     disc, J = _setup(n)
-    w = consistent_state(disc, J)
-    z0 = np.empty(disc.shape + (4,))
-    z0[..., 0] = disc.project(disc.fields(w[0], w[1]).J)
-    z0[..., 1:] = np.moveaxis(w, 0, -1)
+    z0 = initial_state(disc, J)
     integ = KrylovNDF(disc, 0.0, z0, rtol=1e-5, atol=1e-7)
     integ.advance(t_sep)
     z = integ.z.reshape(disc.shape + (4,))
@@ -185,10 +179,7 @@ def part5(n, t_end):
     out = {}
     for product in ("complex-step", "difference"):
         disc, J = _setup(n)
-        w = consistent_state(disc, J)
-        z0 = np.empty(disc.shape + (4,))
-        z0[..., 0] = disc.project(disc.fields(w[0], w[1]).J)
-        z0[..., 1:] = np.moveaxis(w, 0, -1)
+        z0 = initial_state(disc, J)
         integ = KrylovNDF(disc, 0.0, z0, rtol=1e-5, atol=1e-7, jacobian_product=product)
         t0 = time.perf_counter()
         z = integ.advance(t_end)

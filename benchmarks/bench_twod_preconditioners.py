@@ -32,16 +32,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_twod import PARAMS, _setup  # noqa: E402
 
 from gelphase.twod.discretisation import Discretisation2D  # noqa: E402
-from gelphase.twod.integrator import KrylovNDF, _weights, consistent_state  # noqa: E402
+from gelphase.twod.integrator import KrylovNDF, _weights, initial_state  # noqa: E402
 from gelphase.twod.krylov import gmres  # noqa: E402
 
 
 def separated_state(n, t_end=300.0):
     disc, J = _setup(n)
-    w = consistent_state(disc, J)
-    z0 = np.empty(disc.shape + (4,))
-    z0[..., 0] = disc.project(disc.fields(w[0], w[1]).J)
-    z0[..., 1:] = np.moveaxis(w, 0, -1)
+    z0 = initial_state(disc, J)
     integ = KrylovNDF(disc, 0.0, z0, rtol=1e-5, atol=1e-7)
     integ.advance(t_end)
     z = integ.z.reshape(disc.shape + (4,))
@@ -110,8 +107,8 @@ def main() -> None:
     print("\n2. frozen-coefficient blend of homogeneous-state inverses")
     for mode in ("right", "left"):
         for nodes in (2, 3, 5):
-            P = _blend(disc, s.phi, nodes, mode)
-            row = [_count(disc, w, b, c, rhs[c], lambda x, c=c: P(x, c)) for c in cs]
+            blend = _blend(disc, s.phi, nodes, mode)
+            row = [_count(disc, w, b, c, rhs[c], lambda x, c=c: blend(x, c)) for c in cs]
             print(f"  {mode:>5}, {nodes} nodes: {row}")
     print("\n3. exact coarse-space correction on the low Fourier modes")
     for nc in (8, 16):
@@ -121,10 +118,10 @@ def main() -> None:
             AQ = np.stack([disc.jvp(w, Q[:, i].reshape(3, n, n), b, c).ravel() for i in range(Q.shape[1])], axis=1)
             inv = np.linalg.inv(Q.T @ AQ)
 
-            def P(r, c=c, AQ=AQ, inv=inv, Q=Q):
+            def two_level(r, c=c, AQ=AQ, inv=inv, Q=Q):
                 y = inv @ (Q.T @ r.ravel())
                 return disc.precondition((r.ravel() - AQ @ y).reshape(3, n, n), c) + (Q @ y).reshape(3, n, n)
-            row.append(_count(disc, w, b, c, rhs[c], P))
+            row.append(_count(disc, w, b, c, rhs[c], two_level))
         print(f"  n_c = {nc:>2} ({Q.shape[1]} coarse unknowns): {row}")
     if args.spectrum:
         print("\n4. eigenvalues of the preconditioned Newton matrix (weighted), |lambda| quantiles")

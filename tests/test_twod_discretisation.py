@@ -18,7 +18,7 @@ from gelphase.parameters import ParameterError
 from gelphase.twod import stability as st2
 from gelphase.twod.discretisation import Discretisation2D
 from gelphase.twod.grid import ReferenceGrid, grid_from_spacing
-from gelphase.twod.integrator import KrylovNDF, consistent_state
+from gelphase.twod.integrator import KrylovNDF, consistent_state, initial_state
 
 LAWS = [{"rheology": "neo-hookean"}, {"rheology": "gent", "Jm": 20.0}]
 BASES = ["isotropic", "confined"]
@@ -221,11 +221,7 @@ def test_consistent_state_is_in_equilibrium_with_the_given_swelling(base):
 
 
 def _run(disc, J0, t_out, **options):
-    w = consistent_state(disc, J0)
-    z0 = np.empty(disc.shape + (4,))
-    z0[..., 0] = disc.project(disc.fields(w[0], w[1]).J)
-    z0[..., 1:] = np.moveaxis(w, 0, -1)
-    integ = KrylovNDF(disc, 0.0, z0, **options)
+    integ = KrylovNDF(disc, 0.0, initial_state(disc, J0), **options)
     return integ, [integ.advance(t) for t in t_out]
 
 

@@ -146,6 +146,7 @@ _ANALYSIS_ATTRS = ("threshold", "phase", "connectivity", "domain_depth", "stripe
 
 def _read_run_2d(path: Path, n_times: int, fields: bool) -> _RunData:
     """The 2D analysis of one run file (:func:`gelphase.twod.analysis.analyse`), padded."""
+    from ..analysis import arrest_time, is_arrested
     from ..twod.analysis import analyse
 
     with xr.open_dataset(path, engine="h5netcdf") as ds:
@@ -167,21 +168,21 @@ def _read_run_2d(path: Path, n_times: int, fields: bool) -> _RunData:
     problem = ""
     try:
         result = analyse(ds) if nt else None
-        network = analyse(ds, phase="network") if nt else None
     except ParameterError as exc:  # fields the analysis cannot take: the run without its series
         result, problem = None, f"series left out, its fields cannot be analysed ({exc})"
     if result is not None:
-        result["network_domain_count"] = network["domain_count"]
         for name in COLLATED_NAMES_2D:
             series[name] = _padded(result[name].values, n_times)
         info.update({name: result.attrs[name] for name in _ANALYSIS_ATTRS})
         if scalars["status"] == "complete":
             # arrested: the domain counts of both phases have stopped changing (one phase may be
             # a single percolating matrix, whose count says nothing), and there are domains
-            both = int(result.attrs["arrested"]) and int(network.attrs["arrested"])
-            domains = result["domain_count"].values[-1] + network["domain_count"].values[-1] > 0
+            times = result["time"].values
+            network = result["network_domain_count"].values
+            both = int(result.attrs["arrested"]) and is_arrested(times, network)
+            domains = result["domain_count"].values[-1] + network[-1] > 0
             arrested = int(both and domains)
-            derived["arrest_time"] = float(max(result.attrs["arrest_time"], network.attrs["arrest_time"]))
+            derived["arrest_time"] = float(max(result.attrs["arrest_time"], arrest_time(times, network)))
             derived["arrested"] = float(arrested)
             derived["arrested_length"] = float(result["peak_wavelength"].values[-1]) if arrested else np.nan
     final = grid = None

@@ -48,6 +48,8 @@ from matplotlib.lines import Line2D
 from numpy.typing import NDArray
 
 from ..model.specs import ParameterError
+from ..reproduce.points import _plain
+from .paper import _mean_std
 from .style import PAPER_STYLE
 
 __all__ = ["morphology_map", "pattern_length_2d", "spinodal_stiffness", "fastest_mode",
@@ -162,14 +164,6 @@ def _values_text(values: NDArray) -> str:
 
 
 # ---------------------------------------------------------------------------- parameters
-def _plain(value: Any) -> Any:
-    if isinstance(value, (np.ndarray, np.generic)):
-        value = value.item()
-    if isinstance(value, bytes):
-        value = value.decode()
-    return value
-
-
 def _point_values(ds: xr.Dataset) -> dict[str, Any]:
     """Parameter values common to the selection: sweep base values, then scalar coordinates."""
     from ..parameters import parameter_specs
@@ -437,19 +431,6 @@ def morphology_map(
 
 
 # ---------------------------------------------------------------------------- L_patt(G)
-def _mean_std(ds: xr.Dataset, name: str) -> tuple[NDArray, NDArray]:
-    """Mean and sample standard deviation over complete realisations (0 with one value)."""
-    da = ds[name].astype(float)
-    if "status" in ds:
-        da = da.where(ds["status"] == 1)
-    mean = np.asarray(da.mean("realisation", skipna=True), float)
-    if da.sizes["realisation"] > 1:
-        std = np.asarray(da.std("realisation", skipna=True, ddof=1), float)
-    else:
-        std = np.zeros_like(mean)
-    return mean, np.nan_to_num(std)
-
-
 def _check_one_d(ds: Any) -> xr.Dataset:
     if not isinstance(ds, xr.Dataset) or "pattern_length" not in ds or "G" not in ds.dims \
             or int(ds.attrs.get("dims", 1)) != 1:

@@ -1407,7 +1407,8 @@ def analyse(
     phi0 = _check_phi0(ds.attrs.get("phi0", 1.0))
     n = phi.shape[0]
     columns: dict[str, list[Any]] = {name: [] for name in (
-        "threshold", "domain_count", "mean_radius", "mean_area", "area_fraction",
+        "threshold", "domain_count", "network_domain_count", "mean_radius", "mean_area",
+        "area_fraction",
         "percolates_1", "percolates_2", "euler", "peak_wavelength", "anisotropy",
         "orientation", "morphology",
     )}
@@ -1420,6 +1421,7 @@ def analyse(
         mine = domains[phase]
         columns["threshold"].append(morph.threshold)
         columns["domain_count"].append(topo.domain_count)
+        columns["network_domain_count"].append(morph.network.domain_count)
         columns["mean_radius"].append(topo.mean_radius)
         columns["mean_area"].append(
             float(np.mean([d.area_current for d in mine])) if mine else float("nan"))
@@ -1431,7 +1433,7 @@ def analyse(
         columns["anisotropy"].append(morph.anisotropy)
         columns["orientation"].append(morph.orientation)
         columns["morphology"].append(morph.code)
-    ints = {"domain_count": np.int64, "percolates_1": np.int8, "percolates_2": np.int8,
+    ints = {"domain_count": np.int64, "network_domain_count": np.int64, "percolates_1": np.int8, "percolates_2": np.int8,
             "euler": np.int64, "morphology": np.int8}
     data = {name: ("time", np.asarray(values, dtype=ints.get(name, float)))
             for name, values in columns.items()}
@@ -1442,6 +1444,7 @@ def analyse(
     descriptions = {
         "threshold": "level between the phases (solvent-rich: phi < threshold)",
         "domain_count": f"number of domains of the {phase}-rich phase",
+        "network_domain_count": "number of domains of the network-rich phase",
         "mean_radius": "mean lab-frame equivalent radius sqrt(A / pi) of the domains",
         "mean_area": "mean lab-frame domain area (sum of J dA)",
         "area_fraction": f"lab-frame area fraction of the {phase}-rich phase",

@@ -321,7 +321,7 @@ class Discretisation2D:
         return self.residual(w + (1j * h) * v, b.astype(complex), c).imag / h
 
     def jvp_difference(self, w: NDArray, v: NDArray, b: NDArray, c: float, r0: NDArray,
-                       weights: NDArray) -> NDArray:
+                       weights: NDArray, w_norm: float | None = None) -> NDArray:
         r"""The Newton matrix at ``w`` applied to ``v`` by a one-sided difference quotient,
 
         .. math:: N(w)v \approx \frac{r(w + \epsilon v) - r(w)}{\epsilon},\qquad
@@ -331,11 +331,15 @@ class Discretisation2D:
         (``r0 = r(w)``, ``W`` the unknown ``weights``, root-mean-square norms; Brown & Saad
         1990). One residual per product against about three for :meth:`jvp`, with a relative
         error of order :math:`\sqrt{\varepsilon_\mathrm{mach}}`: enough for the inexact Newton
-        corrections of a time step (GMRES tolerance 1e-4), not for the Fourier mode checks."""
+        corrections of a time step (GMRES tolerance 1e-4), not for the Fourier mode checks.
+        ``w_norm``: the norm ``|W w|`` if already known (the same for every product of one
+        Newton correction)."""
         nv = float(np.sqrt(np.mean((weights * v) ** 2)))
         if nv == 0.0:
             return np.zeros_like(r0)
-        eps = DIFFERENCE_STEP * (1.0 + float(np.sqrt(np.mean((weights * w) ** 2)))) / nv
+        if w_norm is None:
+            w_norm = float(np.sqrt(np.mean((weights * w) ** 2)))
+        eps = DIFFERENCE_STEP * (1.0 + w_norm) / nv
         return (self.residual(w + eps * v, b, c) - r0) / eps
 
     # ------------------------------------------------------------------ preconditioner

@@ -41,7 +41,8 @@ from ..integrators.bdf import (
 from .discretisation import Discretisation2D
 from .krylov import gmres
 
-__all__ = ["KrylovNDF", "KrylovStats", "ConsistencyError", "consistent_state", "SOLVERS_2D"]
+__all__ = ["KrylovNDF", "KrylovStats", "ConsistencyError", "consistent_state", "initial_state",
+           "SOLVERS_2D"]
 
 #: highest order by default: NDF2 is A-stable; orders 3-5 are not, and on this DAE they amplify
 #: round-off (tests/test_twod_discretisation.py, the rotation symmetry: a 90-degree rotated run
@@ -148,6 +149,16 @@ def consistent_state(
         f"Newton did not converge to mechanical equilibrium in {max_newton} iterations "
         f"(residual {m:.3g} times the tolerance)"
     )
+
+
+def initial_state(disc: Discretisation2D, J_target: NDArray) -> NDArray:
+    """The consistent state ``(P J, u1, u2, p)`` (shape ``(N1, N2, 4)``) of the swelling
+    ``J_target``: :func:`consistent_state`, with the projected swelling of its displacement."""
+    w = consistent_state(disc, J_target)
+    z0 = np.empty(disc.shape + (4,))
+    z0[..., 0] = disc.project(disc.fields(w[0], w[1]).J)
+    z0[..., 1:] = np.moveaxis(w, 0, -1)
+    return z0
 
 
 class KrylovNDF:
@@ -277,8 +288,10 @@ class KrylovNDF:
             r = disc.residual(w, b, c)
             self.stats.rhs_calls += 1
             if self.jacobian_product == "difference":
-                def apply(v, w=w, r=r):
-                    return disc.jvp_difference(w, v, b, c, r, self._gmres_weights)
+                w_norm = float(np.sqrt(np.mean((self._gmres_weights * w) ** 2)))
+
+                def apply(v, w=w, r=r, w_norm=w_norm):
+                    return disc.jvp_difference(w, v, b, c, r, self._gmres_weights, w_norm)
             else:
                 def apply(v, w=w):
                     return disc.jvp(w, v, b, c)

@@ -51,7 +51,7 @@ from ..simulation import SimulationError
 from ..simulation import _attr_value as attr_value_1d
 from .discretisation import DEFAULT_COUPLE_MODULUS, Discretisation2D
 from .grid import MIN_POINTS, ReferenceGrid, grid_from_spacing
-from .integrator import SOLVERS_2D, ConsistencyError, KrylovNDF, consistent_state
+from .integrator import SOLVERS_2D, ConsistencyError, KrylovNDF, initial_state
 from .model import check_base, resolve_parameters
 from .observers import ObservedState2D, ObserverSet2D, validate_observers_2d
 from .output import RunDirectory2D, assemble_2d
@@ -403,12 +403,7 @@ class Simulation2D:
 
         Raises :class:`~gelphase.twod.integrator.ConsistencyError` if no equilibrium is found.
         """
-        disc = self.disc
-        w = consistent_state(disc, initial_swelling(disc, self.initial))
-        z0 = np.empty(self.grid.shape + (4,))
-        z0[..., 0] = disc.project(disc.fields(w[0], w[1]).J)
-        z0[..., 1:] = np.moveaxis(w, 0, -1)
-        return z0
+        return initial_state(self.disc, initial_swelling(self.disc, self.initial))
 
     def _checkpoint(self, run: RunDirectory2D, next_index: int, integ: KrylovNDF) -> None:
         state: dict[str, Any] = {"next_index": np.int64(next_index), "integrator": np.str_(integ.name)}
