@@ -14,6 +14,7 @@ from gelphase.reproduce.cost import (TWOD_G_EXPONENT, TWOD_QUIET_FRACTION, TWOD_
 from gelphase.reproduce.running import load_runs
 from gelphase.twod import analysis as an
 from gelphase.twod import stability as st2
+from gelphase.twod.grid import grid_scale_fraction
 
 from test_reproduce import TINY
 
@@ -89,10 +90,15 @@ def test_2d_part_of_reproduce_end_to_end(tmp_path):
         assert float(row.split("|")[8]) == pytest.approx(s, rel=0.05)
         if kind == "uniform":  # no pattern length or arrest for a field without domains
             assert row.split("|")[6].strip() == "-" and row.split("|")[9].strip() == "-"
+        # the grid-scale share of the swelling J = phi0 / phi at t_end, recomputed here
+        assert row.split("|")[10].strip() == format(grid_scale_fraction(1.0 / phi), ".2g")
     assert f"the homogeneous state is unstable at {unstable} of {len(rows)} points" in section
     kinds = {r.split("|")[4].strip() for r in rows}
     assert "uniform" in kinds and kinds - {"uniform"}  # the stiff point stays uniform, a soft one separates
     assert f"All {len(rows)} runs reached t_end." in section
+    shares = [float(r.split("|")[10]) for r in rows if not r.split("|")[4].strip().startswith("uniform")]
+    assert f"is {min(shares):.2g} to {max(shares):.2g} at t_end over the separated points" in section
+    assert ("the reference grid does not resolve the pattern" in section) == (max(shares) > 0.01)
     # a failed run is named with its point
     from gelphase.reproduce import load_collated
     from gelphase.reproduce.twod import twod_section

@@ -425,6 +425,16 @@ class TestAnalyse:
         assert out.peak_wavenumber[1] == pytest.approx(2 * np.pi / 80.0, rel=1e-12)
         np.testing.assert_array_equal(out.percolates_1, 0)
         assert out.free_energy.values[0] == 10.0
+        # the grid-scale share of the swelling J = phi0 / phi: white noise at t = 0, sharp-edged
+        # discs (a jump between neighbouring points) later, as an independent FFT computes it
+        for k, phi in enumerate(fields):
+            J_hat = np.abs(np.fft.fft2(1.0 / phi)) ** 2
+            J_hat[0, 0] = 0.0
+            m = np.abs(np.fft.fftfreq(N, 1.0 / N)) / N
+            outer = np.maximum(m[:, None], m[None, :]) >= 1.0 / 3.0
+            assert out.grid_scale_fraction[k] == pytest.approx(np.sqrt(J_hat[outer].sum() / J_hat.sum()),
+                                                                rel=1e-12)
+        assert out.grid_scale_fraction[0] > 0.6 and 0.01 < out.grid_scale_fraction[1] < 0.6
         netcdf_ready = out.to_netcdf()  # every attribute is storable
         assert len(netcdf_ready) > 0
 

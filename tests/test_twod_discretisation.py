@@ -17,7 +17,7 @@ import gelphase
 from gelphase.parameters import ParameterError
 from gelphase.twod import stability as st2
 from gelphase.twod.discretisation import Discretisation2D
-from gelphase.twod.grid import ReferenceGrid, grid_from_spacing
+from gelphase.twod.grid import ReferenceGrid, grid_from_spacing, grid_scale_fraction
 from gelphase.twod.integrator import KrylovNDF, consistent_state, initial_state
 
 LAWS = [{"rheology": "neo-hookean"}, {"rheology": "gent", "Jm": 20.0}]
@@ -378,3 +378,23 @@ def test_couple_modulus_reaches_the_run_and_its_files(tmp_path):
     assert ds.attrs["couple_modulus"] == 0.25
     with pytest.raises(ParameterError, match="couple_modulus = -2.0 is out of range"):
         simulate(params, L=(4.0, 4.0), dx=0.5, times=[0.0, 1.0], couple_modulus=-2.0)
+
+
+def test_grid_scale_fraction_of_fields_with_known_spectra():
+    """The grid-scale share: 0 for modes inside two thirds of Nyquist, 1 for modes outside, the
+    exact energy share for their sum, small for a smooth pattern, large for noise."""
+    grid = ReferenceGrid(16.0, 8.0, 32, 24)
+    X1, X2 = grid.coordinates()
+    low = np.cos(2 * np.pi * 5 * X1 / 16.0) + np.sin(2 * np.pi * 7 * X2 / 8.0)  # 5/32, 7/24 < 1/3
+    high = np.cos(2 * np.pi * 11 * X1 / 16.0)  # 11/32 >= 1/3
+    assert grid_scale_fraction(low) < 1e-13
+    assert grid_scale_fraction(3.0 + high) == pytest.approx(1.0, rel=1e-13)
+    # energy shares: low carries 1/2 + 1/2, 0.5 high carries 0.25/2
+    assert grid_scale_fraction(low + 0.5 * high) == pytest.approx(np.sqrt(0.125 / 1.125), rel=1e-12)
+    assert grid_scale_fraction(np.full(grid.shape, 2.5)) == 0.0
+    smooth = np.tanh(3 * np.sin(2 * np.pi * X1 / 16.0))
+    assert grid_scale_fraction(smooth) < 0.01
+    noise = np.random.default_rng(0).standard_normal(grid.shape)
+    assert 0.5 < grid_scale_fraction(noise) < 0.9  # white noise: ~ sqrt(5/9) of the modes
+    with pytest.raises(ParameterError, match=r"has 2 dimensions, not 1 \(shape \(24,\)\)"):
+        grid_scale_fraction(noise[0])

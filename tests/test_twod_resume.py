@@ -39,7 +39,7 @@ checkpoint_interval = 0.0
 """
 
 DATA = ("phi", "x", "y", "p", "free_energy", "solvent_volume", "network_mass",
-        "mechanical_residual", "step_size", "steps")
+        "mechanical_residual", "grid_scale_fraction", "step_size", "steps")
 
 
 def _cli(*args):

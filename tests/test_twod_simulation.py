@@ -225,6 +225,9 @@ def test_run_file_round_trip(tmp_path):
     shown = subprocess.run([sys.executable, "-m", "gelphase.cli", "show", str(out)],
                            capture_output=True, text=True)
     assert shown.returncode == 0 and "(2D)" in shown.stdout and "base confined" in shown.stdout
+    share = float(ds.grid_scale_fraction.values[-1])
+    assert f"grid-scale share of the swelling at the last output: {share:.3g}" in shown.stdout
+    assert share < 0.01 and "does not resolve" not in shown.stdout
 
 
 @pytest.mark.parametrize("grid, extra, message", [
@@ -300,3 +303,16 @@ def test_sweep_over_2d_runs(tmp_path):
     # run again: nothing to do (every run is recognised as done)
     again = run_sweep(spec, tmp_path / "sweep", serial=True, progress=False)
     assert again.complete == 2
+
+
+def test_grid_scale_fraction_is_recorded(run):
+    """The run records the grid-scale share of its swelling: that of the initial noise at t = 0,
+    falling as the noise decays and the pattern selects its wavelength."""
+    f = run.grid_scale_fraction.values
+    J = 1.0 / run.phi.values  # J = phi0 / phi; the share does not depend on the factor phi0
+    from gelphase.twod.grid import grid_scale_fraction
+
+    # the stored phi carries the swelling's small variation (1e-6 relative late) to ~1e-9
+    np.testing.assert_allclose(f, [grid_scale_fraction(j) for j in J], rtol=1e-6)
+    assert f[0] > 0.3  # white noise
+    assert np.all(f[1:] < 1e-2) and np.all(np.diff(f[1:]) < 0)  # the pattern is resolved

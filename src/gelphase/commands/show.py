@@ -74,6 +74,16 @@ def summary_2d(ds: xr.Dataset, path: str = "") -> str:
             f"solvent volume drift: {np.max(np.abs(volume / volume[0] - 1)):.2e} (relative); "
             f"largest mechanical residual {np.nanmax(ds.mechanical_residual.values):.2e}",
         ]
+        if "grid_scale_fraction" in ds.variables:  # files written before it was recorded lack it
+            from ..twod.grid import RESOLVED_GRID_SCALE_FRACTION
+
+            fraction = float(ds.grid_scale_fraction.values[-1])
+            lines.append(
+                f"grid-scale share of the swelling at the last output: {fraction:.3g}"
+                + (f" (above {RESOLVED_GRID_SCALE_FRACTION:g}: the reference grid does not resolve "
+                   "the pattern; docs/twod.md, 'Resolution')"
+                   if fraction > RESOLVED_GRID_SCALE_FRACTION else "")
+            )
     lines.append("solver {}: ".format(a.get("solver")) + ", ".join(
         f"{k[6:]}={a[k]:.4g}" if k.endswith("wall_time") else f"{k[6:]}={int(a[k])}"
         for k in a if k.startswith("stats_")

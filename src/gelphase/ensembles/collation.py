@@ -42,6 +42,7 @@ COLLATED_NAMES_2D: tuple[str, ...] = (
     "peak_wavelength",
     "morphology",
     "free_energy",
+    "grid_scale_fraction",
 )
 
 #: the morphology code of a run (or an output time) without data, and of a point without a
@@ -67,6 +68,8 @@ _DOCS_2D = {
                        "factor (NaN for a uniform field)",
     "morphology": "morphology code, see flag_meanings (-1: no data)",
     "free_energy": "discrete free energy (per unit depth)",
+    "grid_scale_fraction": "share of the swelling's variation in the outer third of the grid's "
+                           "wavenumbers (small when the reference grid resolves the pattern)",
     "arrest_time": "earliest output time from which the domain counts of both phases keep their "
                    "final values (NaN: still coarsening at t_end)",
     "arrested": "1 if the domain counts of both phases are arrested at t_end, else 0 (also 0 "
@@ -299,7 +302,8 @@ def collate(
 
         A sweep over 2D runs (attribute ``dims = 2``) has instead the series of
         :data:`COLLATED_NAMES_2D` from :func:`gelphase.twod.analysis.analyse` of each run
-        (``domain_count``, ``mean_radius``, ``peak_wavelength``, ``free_energy`` with their
+        (``domain_count``, ``mean_radius``, ``peak_wavelength``, ``free_energy``,
+        ``grid_scale_fraction`` with their
         statistics as above; ``morphology``, an int8 code per run and output time, position
         in :data:`~gelphase.twod.analysis.MORPHOLOGIES`, -1 without data, with the attributes
         ``flag_values``, ``flag_meanings`` and ``legend``), the per-run ``arrest_time``,

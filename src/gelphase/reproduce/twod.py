@@ -23,6 +23,7 @@ import xarray as xr
 
 from ..twod import stability as st2
 from ..twod.analysis import MORPHOLOGIES
+from ..twod.grid import RESOLVED_GRID_SCALE_FRACTION
 from .report import ReportSection
 
 __all__ = ["twod_table", "twod_section"]
@@ -68,6 +69,8 @@ def twod_table(collated: xr.Dataset) -> list[dict[str, Any]]:
             "length_std": float(at["peak_wavelength_std"].values),
             "arrested": float(at["arrested_mean"].values) if "arrested_mean" in at else math.nan,
             "s_max": s_max, "fastest_wavelength": lam,
+            "grid_scale": float(at["grid_scale_fraction_mean"].values)
+            if "grid_scale_fraction_mean" in at else math.nan,
         })
     return rows
 
@@ -102,6 +105,25 @@ def _failures(collated: xr.Dataset) -> str:
             "in strongly separated states of soft networks (docs/model2d.md, section 10).")
 
 
+def _resolution(separated: list[dict[str, Any]]) -> str:
+    """Whether the reference grid resolves the separated patterns (their grid-scale share)."""
+    shares = [r["grid_scale"] for r in separated if math.isfinite(r["grid_scale"])]
+    if not shares:
+        return ""
+    worst = max(shares)
+    text = (f"Resolution: the share of the swelling's variation at the grid scale (the outer third "
+            f"of the wavenumbers) is {min(shares):.2g} to {worst:.2g} at t_end over the separated "
+            "points. ")
+    if worst <= RESOLVED_GRID_SCALE_FRACTION:
+        return text + "The reference grid resolves these patterns."
+    return text + (
+        f"Above {RESOLVED_GRID_SCALE_FRACTION:g} the reference grid does not resolve the pattern: "
+        "the solvent-rich phase is swollen J-fold, so it fills a large part of the lab cell but a "
+        "thin part of the reference cell, one or two grid points wide (docs/twod.md, "
+        "'Resolution'). Morphologies and lengths of such runs are those of the grid, not "
+        "converged values.")
+
+
 def _fmt(x: float, spec: str = ".3g") -> str:
     return "-" if not math.isfinite(x) else format(x, spec)
 
@@ -121,7 +143,8 @@ def twod_section(collated: xr.Dataset, one_d: xr.Dataset | None = None,
               + ("" if not math.isfinite(r["fraction"]) or r["fraction"] == 1 else f" ({r['fraction']:.0%})"),
               f"{_fmt(r['domains'], '.2g')} / {_fmt(r['network_domains'], '.2g')}",
               "-" if not math.isfinite(r["length"]) else f"{r['length']:.3g} ± {_fmt(r['length_std'], '.2g')}",
-              _fmt(r["fastest_wavelength"]), _fmt(r["s_max"], ".2g"), _fmt(r["arrested"], ".0%")]
+              _fmt(r["fastest_wavelength"]), _fmt(r["s_max"], ".2g"), _fmt(r["arrested"], ".0%"),
+              _fmt(r["grid_scale"], ".2g")]
              for r in rows]
     kinds: dict[str, int] = {}
     for r in rows:
@@ -151,6 +174,7 @@ def twod_section(collated: xr.Dataset, one_d: xr.Dataset | None = None,
         + (f"The 2D pattern length at t_end is {min(ratios):.2f} to {max(ratios):.2f} times the "
            f"fastest-growing wavelength 2 pi / k* of the 2D analysis." if ratios else ""),
         _failures(collated),
+        _resolution(separated),
         "Limits: the cells hold a few pattern wavelengths only and the runs stop long before the "
         "1D runs do (the 2D solver's cost grows with the sharpness of the interfaces, "
         "docs/model2d.md section 10); arrest in 2D is not established by these runs, and the "
@@ -161,5 +185,5 @@ def twod_section(collated: xr.Dataset, one_d: xr.Dataset | None = None,
         paragraphs=paragraphs,
         header=["ell", "phi_mean", "G = K", "morphology at t_end", "domains (solvent / network)",
                 "L_patt 2D (lab)",
-                "2 pi / k* (2D)", "s_max (2D)", "arrested"],
+                "2 pi / k* (2D)", "s_max (2D)", "arrested", "grid-scale share"],
         rows=table, figure=figure)

@@ -105,6 +105,7 @@ from scipy.sparse import csgraph
 from ..analysis import DROPLET_DEPTH, arrest_time, is_arrested
 from ..parameters import ParameterError
 from .model import principal_stretches
+from .grid import grid_scale_fraction
 
 __all__ = [
     "PHASES",
@@ -1393,7 +1394,9 @@ def analyse(
         ``phase``), ``peak_wavenumber``, ``peak_wavelength`` (the characteristic lab length,
         NaN for a uniform field), ``anisotropy``, ``orientation`` and ``morphology`` (int code,
         the position in :data:`MORPHOLOGIES`, with CF ``flag_values``/``flag_meanings`` and a
-        ``legend`` attribute); ``free_energy`` copied from ``ds`` when present. Attributes of
+        ``legend`` attribute), ``grid_scale_fraction`` (of the swelling ``J = phi0 / phi``,
+        :func:`gelphase.twod.grid.grid_scale_fraction`: whether the reference grid resolves the
+        pattern); ``free_energy`` copied from ``ds`` when present. Attributes of
         ``ds`` are carried over, with ``threshold``, ``phase``, ``connectivity``,
         ``domain_depth``, ``stripe_anisotropy``, ``droplet_fill``, ``arrest_time`` (NaN if the
         domain count is not arrested) and ``arrested`` (0/1) added.
@@ -1410,7 +1413,7 @@ def analyse(
         "threshold", "domain_count", "network_domain_count", "mean_radius", "mean_area",
         "area_fraction",
         "percolates_1", "percolates_2", "euler", "peak_wavelength", "anisotropy",
-        "orientation", "morphology",
+        "orientation", "morphology", "grid_scale_fraction",
     )}
     for k in range(n):
         try:
@@ -1433,6 +1436,7 @@ def analyse(
         columns["anisotropy"].append(morph.anisotropy)
         columns["orientation"].append(morph.orientation)
         columns["morphology"].append(morph.code)
+        columns["grid_scale_fraction"].append(grid_scale_fraction(1.0 / phi[k]))  # J = phi0 / phi
     ints = {"domain_count": np.int64, "network_domain_count": np.int64, "percolates_1": np.int8, "percolates_2": np.int8,
             "euler": np.int64, "morphology": np.int8}
     data = {name: ("time", np.asarray(values, dtype=ints.get(name, float)))
@@ -1456,6 +1460,8 @@ def analyse(
         "anisotropy": "eigenvalue ratio of the second-moment tensor of S(k) (1: isotropic)",
         "orientation": "direction of the dominant lab wavevector (rad, from lab axis 1)",
         "morphology": "morphology code, see flag_meanings",
+        "grid_scale_fraction": "share of the swelling's variation in the outer third of the grid's "
+                               "wavenumbers (small when the grid resolves the pattern)",
     }
     for name, text in descriptions.items():
         out[name].attrs["long_name"] = text

@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from ..parameters import ParameterError
 
-__all__ = ["ReferenceGrid", "grid_from_spacing"]
+__all__ = ["ReferenceGrid", "grid_from_spacing", "grid_scale_fraction", "RESOLVED_GRID_SCALE_FRACTION"]
 
 #: smallest number of grid points per axis
 MIN_POINTS = 8
@@ -187,3 +187,41 @@ def grid_from_spacing(L: tuple[float, float], dx: float | tuple[float, float], e
         n = max(MIN_POINTS, 2 * int(round(length / h / 2.0)))
         counts.append(n)
     return ReferenceGrid(L1, L2, counts[0], counts[1], ell)
+
+
+#: a pattern whose swelling has a larger grid-scale share (:func:`grid_scale_fraction`) is
+#: reported as not resolved by its reference grid (``gelphase show``, the report of
+#: ``gelphase reproduce``)
+RESOLVED_GRID_SCALE_FRACTION = 0.01
+
+
+def grid_scale_fraction(a: NDArray) -> float:
+    r"""The fraction of the variation of ``a`` carried by the grid scale:
+
+    .. math:: \Big(\sum_{\max(|m_1|/N_1,\,|m_2|/N_2)\,\ge\,1/3}|\hat a_m|^2 \Big/
+              \sum_{m\ne0}|\hat a_m|^2\Big)^{1/2},
+
+    the share of the root-mean-square deviation of ``a`` from its mean in the Fourier modes of
+    the outer third of the grid's wavenumbers along either axis (``a_hat`` its discrete
+    Fourier transform). Small for a field the grid resolves (``tanh(3 sin(2 pi X / 16))`` on 32
+    points, an interface over about three points, gives 0.004), of order one for white noise
+    (about ``sqrt(5/9)``, the share of such modes) or for structure one or two points wide; 0
+    for a uniform field (variation below round-off of its mean)."""
+    a = np.asarray(a, dtype=float)
+    if a.ndim != 2:
+        raise ParameterError(f"a field on the reference grid has 2 dimensions, not {a.ndim} "
+                             f"(shape {a.shape})")
+    n1, n2 = a.shape
+    power = np.abs(np.fft.fft2(a)) ** 2
+    mean_power = float(power[0, 0])
+    power[0, 0] = 0.0
+    total = float(power.sum())
+    if not np.isfinite(total):
+        return float("nan")
+    if total <= 1e-28 * mean_power * a.size or total == 0.0:
+        return 0.0
+    m1 = np.abs(np.fft.fftfreq(n1, 1.0 / n1))[:, None] / n1
+    m2 = np.abs(np.fft.fftfreq(n2, 1.0 / n2))[None, :] / n2
+    outer = np.maximum(m1, m2) >= 1.0 / 3.0
+    return float(np.sqrt(power[outer].sum() / total))
+

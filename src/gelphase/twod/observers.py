@@ -17,6 +17,12 @@ Built-in diagnostics (``dA = h1 h2`` the reference area of a grid cell):
 ``mechanical_residual``
     the largest absolute entry of the projected mechanical-equilibrium residual
     ``disc.residual(w, P J, 0)[1:]`` (what the solver drives to zero), round-off at every output;
+``grid_scale_fraction``
+    the share of the swelling's variation in the outer third of the grid's wavenumbers
+    (:func:`~gelphase.twod.grid.grid_scale_fraction`): small (below ~1e-2) where
+    the reference grid resolves the pattern, of order 0.1-1 for grid-scale structure, e.g. the
+    initial noise or swollen (solvent-rich) regions one or two reference grid points wide
+    (``docs/twod.md``, "Resolution");
 ``step_size``, ``steps``
     the integrator's step size when the output time was reached, and its accepted steps.
 """
@@ -32,6 +38,7 @@ from numpy.typing import NDArray
 
 from ..observers import Observer, ObserverSet, ProgressBar, validate_observers
 from ..parameters import ParameterError
+from .grid import grid_scale_fraction
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..integrators.base import IntegratorStats
@@ -153,6 +160,10 @@ def _mechanical_residual(s: ObservedState2D) -> float:
     return float(np.max(np.abs(r[1:])))
 
 
+def _grid_scale_fraction(s: ObservedState2D) -> float:
+    return grid_scale_fraction(s.J)
+
+
 def _step_size(s: ObservedState2D) -> float:
     return float(s.step_size)
 
@@ -170,6 +181,9 @@ BUILTIN_OBSERVERS_2D: tuple[Observer, ...] = (
     Observer("network_mass", _network_mass, long_name="network volume sum(phi J) dA (exact)"),
     Observer("mechanical_residual", _mechanical_residual,
              long_name="max |projected mechanical-equilibrium residual|"),
+    Observer("grid_scale_fraction", _grid_scale_fraction,
+             long_name="share of the swelling's variation in the outer third of the grid's "
+                       "wavenumbers (small when the grid resolves the pattern)"),
     Observer("step_size", _step_size,
              long_name="integrator step size when the output time was reached"),
     Observer("steps", _steps, long_name="accepted integrator steps up to this output time"),
