@@ -120,8 +120,8 @@ def _resolution(separated: list[dict[str, Any]]) -> str:
         f"Above {RESOLVED_GRID_SCALE_FRACTION:g} the reference grid does not resolve the pattern: "
         "the solvent-rich phase is swollen J-fold, so it fills a large part of the lab cell but a "
         "thin part of the reference cell, one or two grid points wide (docs/twod.md, "
-        "'Resolution'). Morphologies and lengths of such runs are those of the grid, not "
-        "converged values.")
+        "'Resolution'). Interface positions, lengths and domain counts of such runs are those of "
+        "the grid, not converged values.")
 
 
 def _fmt(x: float, spec: str = ".3g") -> str:
