@@ -227,7 +227,8 @@ def test_run_file_round_trip(tmp_path):
     assert shown.returncode == 0 and "(2D)" in shown.stdout and "base confined" in shown.stdout
     share = float(ds.grid_scale_fraction.values[-1])
     assert f"grid-scale share of the swelling at the last output: {share:.3g}" in shown.stdout
-    assert share < 0.01 and "does not resolve" not in shown.stdout
+    # at t = 2 the initial noise has not decayed: the grid scale still holds 0.1 of J's variation
+    assert share > 0.01 and "the reference grid does not resolve the pattern" in shown.stdout
 
 
 @pytest.mark.parametrize("grid, extra, message", [

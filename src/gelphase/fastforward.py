@@ -301,7 +301,6 @@ class _Bordered:
 
     def step(self, y: NDArray, f: NDArray) -> tuple[NDArray, tuple[float, float], Any]:
         """The bordered Newton step at ``y`` (with ``f = rhs(y)``) and the factorisation."""
-        b = self.b
         blocks = self.disc.jacobian(y)
         self.scale = float(np.max(np.abs(blocks[:, :, 0, :])))  # size of the phi-row terms
         # regularised core J - eps M, eps fourteen orders below the largest phi-row entry: the
