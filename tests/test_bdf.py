@@ -139,6 +139,28 @@ def test_mixed_precision_conserves_the_network_volume_to_round_off():
     assert integ.stats.float64_fallbacks == 0
 
 
+def test_unresolvable_float32_pivot_refactorises_in_float64(monkeypatch):
+    """A float32 elimination that meets a pivot below FLOAT32_PIVOT_TOL is repeated in float64
+    at the same c, not reported as a singular matrix (which would cut the step by 4).
+
+    numpy's LinAlgError (and so SingularMatrixError) is a ValueError: the fallback must not
+    take it for the non-finite-entries error. With every float32 elimination rejected, the
+    mixed-precision run is the float64 run, step for step and bit for bit.
+    """
+    from gelphase.integrators import bdf
+
+    monkeypatch.setattr(bdf, "FLOAT32_PIVOT_TOL", 0.999)
+    disc, y0 = _problem(ell=2.0, L=50.0)
+    mixed = BDFIntegrator(disc, 0.0, y0, mixed_precision=True)
+    plain = BDFIntegrator(disc, 0.0, y0, mixed_precision=False)
+    for t in (10.0, 1e3, 1e5):
+        np.testing.assert_array_equal(mixed.advance(t), plain.advance(t))
+    assert mixed.lu_dtype == np.float64
+    assert mixed.stats.float64_fallbacks >= 2
+    for key in ("steps", "failed_steps", "newton_failures", "newton_iterations", "jacobians"):
+        assert getattr(mixed.stats, key) == getattr(plain.stats, key), key
+
+
 def test_newton_failure_with_float32_factors_falls_back(monkeypatch):
     """Without the pivot guard, float32 factors of a huge first step are garbage: Newton fails
     with a fresh Jacobian, and the same matrix is refactorised in float64 before h is cut."""

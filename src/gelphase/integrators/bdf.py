@@ -591,8 +591,9 @@ class BDFIntegrator(Integrator):
                 else:
                     lu.refactor(self._matrix)
         except (np.linalg.LinAlgError, RuntimeError, ValueError) as exc:
-            # singular, or non-finite entries (a state the step has driven out of range)
-            if float32 and not isinstance(exc, ValueError):
+            # singular, or non-finite entries (a state the step has driven out of range; a
+            # ValueError that is not a LinAlgError: numpy's LinAlgError is a ValueError)
+            if float32 and isinstance(exc, np.linalg.LinAlgError):
                 self.stats.float64_fallbacks += 1
                 self._hold64 = FLOAT64_HOLD
                 return self._factor(c, float32=False)
