@@ -105,7 +105,7 @@ def test_mixed_precision_equals_float64_to_the_tolerance(ell, chi, times):
 
 def _large_step_problem():
     """A small stiff run into the late coarsening regime: steps of ~1e6, c = h / alpha ~ 1e6."""
-    return _problem(ell=2.0, L=50.0, seed=3)
+    return _problem(ell=2.0, L=50.0, seed=5)
 
 
 def test_badly_conditioned_newton_matrix_falls_back_to_float64():
@@ -195,7 +195,8 @@ def test_newton_failure_with_float32_factors_falls_back(monkeypatch):
         dict(mixed_precision=False),
         dict(mixed_precision=True, compiled=False),
         dict(slow_newton_refresh=0),
-        dict(fresh_rate_safety=0.0, refactor_jacobian=False, slow_newton_refresh=0),
+        dict(fresh_rate_safety=0.0, refactor_jacobian=False, slow_newton_refresh=0,
+             refactor_on_failure=False, reuse_backoff=0),
         dict(linear_solver="splu"),
     ],
     ids=["mixed", "float64", "mixed-python", "no-refresh", "previous-heuristics", "splu"],
@@ -270,9 +271,101 @@ def test_first_iterate_of_a_fresh_factorisation_is_accepted_with_the_observed_ra
     assert 0.0 < on._fresh_rate < 0.1  # the contraction of Newton with a fresh matrix
 
 
+def test_newton_failure_at_an_earlier_c_refactorises_before_cutting_the_step(monkeypatch):
+    """After an error-test failure the retry reuses the Jacobian and factorisation while c is
+    within 30% of theirs; when Newton fails there, a Jacobian at the retry's predictor is
+    factorised at its c and Newton tried again, instead of cutting h by 4."""
+    disc, y0 = _problem(ell=2.0, L=100.0, seed=1)
+    attempts = []
+    original = BDFIntegrator._newton
+
+    def spy(self, c):
+        before = (c, self.c_lu, self.jac_current, self.stats.jacobians, self.stats.steps)
+        outcome = original(self, c)
+        attempts.append((*before, outcome))
+        return outcome
+
+    monkeypatch.setattr(BDFIntegrator, "_newton", spy)
+    on = BDFIntegrator(disc, 0.0, y0)
+    y_on = on.advance(1e8)
+    events = [i for i, (c, c_lu, current, *_rest, outcome) in enumerate(attempts)
+              if outcome != 0 and current and c != c_lu]
+    assert events  # the situation arises in this run
+    for i in events:
+        c, _, _, jacobians, steps, _ = attempts[i]
+        c2, c_lu2, current2, jacobians2, steps2, _ = attempts[i + 1]
+        assert (c2, c_lu2, current2, jacobians2, steps2) == (c, c, True, jacobians + 1, steps)
+    attempts.clear()
+    off = BDFIntegrator(disc, 0.0, y0, refactor_on_failure=False)
+    y_off = off.advance(1e8)
+    assert on.stats.newton_failures < off.stats.newton_failures
+    b = disc.n_fields
+    assert np.max(np.abs(y_on - y_off)[::b]) < 1e-5
+
+
+def _failed_reuse_attempts(monkeypatch, integ, t_end):
+    """Newton attempts of ``integ`` (to ``t_end``) that failed with an earlier step's Jacobian."""
+    failed = []
+    original = BDFIntegrator._newton
+
+    def spy(self, c):
+        current = self.jac_current
+        outcome = original(self, c)
+        if outcome != 0 and not current:
+            failed.append(self.t)
+        return outcome
+
+    monkeypatch.setattr(BDFIntegrator, "_newton", spy)
+    y = integ.advance(t_end)
+    monkeypatch.undo()
+    return y, failed
+
+
+def test_steps_start_with_a_fresh_jacobian_while_the_old_one_keeps_failing(monkeypatch):
+    """Late in an arrested run Newton fails with the previous step's Jacobian at nearly every
+    step; after two such steps in a row the next ones skip that attempt (1, 2, 4, ... at most
+    reuse_backoff steps between probes), which saves most of the wasted iterations and
+    changes the solution only within the tolerance."""
+    disc, y0 = _problem(ell=2.0, L=200.0, seed=3)
+    on = BDFIntegrator(disc, 0.0, y0)
+    off = BDFIntegrator(disc, 0.0, y0, reuse_backoff=0)
+    streak = []
+    original = BDFIntegrator._reuse_streak
+
+    def spy(self):
+        original(self)
+        streak.append(self._backoff_left)
+
+    monkeypatch.setattr(BDFIntegrator, "_reuse_streak", spy)
+    y_on, failed_on = _failed_reuse_attempts(monkeypatch, on, 1e8)
+    assert streak and max(streak) == on.reuse_backoff - 1  # the back-off reached its cap
+    y_off, failed_off = _failed_reuse_attempts(monkeypatch, off, 1e8)
+    assert len(failed_on) < 0.5 * len(failed_off)
+    assert on.stats.newton_iterations < 0.95 * off.stats.newton_iterations
+    assert on.stats.factorizations < 1.05 * off.stats.factorizations
+    assert abs(on.stats.steps - off.stats.steps) <= 0.02 * off.stats.steps
+    b = disc.n_fields
+    assert np.max(np.abs(y_on - y_off)[::b]) < 1e-5
+
+
+def test_round_trip_during_a_fresh_jacobian_streak_is_bit_identical():
+    disc, y0 = _problem(ell=2.0, L=200.0, seed=3)
+    a = BDFIntegrator(disc, 0.0, y0)
+    while a._backoff_left == 0:
+        a.step()
+    state = _state_through_npz(a.checkpoint_state())
+    assert state["reuse_backoff_left"] > 0 and state["reuse_failures"] >= 2
+    b = BDFIntegrator.restore(disc, state)
+    for t in (2 * a.t, 1e7, 1e8):
+        np.testing.assert_array_equal(a.advance(t), b.advance(t))
+    assert a.stats == b.stats.__class__(**{**b.stats.as_dict(), "wall_time": a.stats.wall_time})
+
+
 def test_bad_options_of_the_newton_iteration():
     disc, y0 = _problem(L=20.0)
     assert BDFIntegrator(disc, 0.0, y0).mixed_precision  # the default
     assert not BDFIntegrator(disc, 0.0, y0, linear_solver="splu").mixed_precision  # float64 only
     with pytest.raises(ValueError, match=r"fresh_rate_safety = -1.0 is out of range: it must be >= 0"):
         BDFIntegrator(disc, 0.0, y0, fresh_rate_safety=-1.0)
+    with pytest.raises(ValueError, match=r"reuse_backoff = -1 is out of range: it must be >= 0"):
+        BDFIntegrator(disc, 0.0, y0, reuse_backoff=-1)

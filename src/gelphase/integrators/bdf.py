@@ -16,7 +16,10 @@ What makes it fast on the gel problem:
   does: the Jacobian costs a fraction of the factorisation), and between factorisations
   the Jacobian is re-evaluated when Newton fails to converge with it or after
   ``jacobian_max_age`` steps; algebraic rows are scaled with the factorised coefficient so
-  that their Newton step is exact;
+  that their Newton step is exact; a retry after an error-test failure whose Newton fails
+  with the rejected attempt's matrix gets a Jacobian and factorisation of its own before the
+  step is cut, and while the previous step's Jacobian keeps failing (late in an arrested run)
+  steps start with a fresh one (``refactor_on_failure``, ``reuse_backoff``);
 * mixed precision (``mixed_precision=True``): the factors are computed and stored in
   float32, the residual and the Newton corrections stay float64, so the iteration converges
   to the float64 solution of the step; only the iteration matrix is perturbed, at the
@@ -71,6 +74,9 @@ FLOAT64_HOLD = 20
 FRESH_RATE_SAFETY = 10.0
 #: the stored rate grows by this factor with every first iterate accepted unverified
 FRESH_RATE_GROWTH = 2.0
+#: largest number of steps started with a fresh Jacobian after consecutive steps in which
+#: Newton failed with the Jacobian of an earlier step (``reuse_backoff``)
+REUSE_BACKOFF = 8
 #: pivot tolerance of the float32 factorisations (relative to the row-equilibrated column):
 #: pivots this small leave float32 factors unable to resolve the matrix (fallback to float64)
 FLOAT32_PIVOT_TOL = 1e-6
@@ -451,6 +457,18 @@ class BDFIntegrator(Integrator):
         After an accepted step whose Newton iteration needed at least this many iterations
         with a Jacobian from an earlier step, the next step starts with a fresh Jacobian and
         factorisation (0: never).
+    reuse_backoff : int
+        After two consecutive steps in which Newton failed with the Jacobian of an earlier
+        step (and converged with a fresh one), the next steps start with a fresh Jacobian and
+        factorisation instead of trying the old one first: 1 step, twice as many after each
+        further consecutive failure, at most ``reuse_backoff``; a step that converges with an
+        earlier Jacobian ends the streak (default 8; 0: never).
+    refactor_on_failure : bool
+        When Newton fails with the Jacobian and factors of an earlier attempt of the step (the
+        retry after an error-test failure reuses them while ``c`` is within
+        ``refactor_threshold``), evaluate the Jacobian at the retry's predictor (with
+        ``refactor_jacobian``), factorise at its ``c`` and retry before cutting the step by 4
+        (default). False: cut the step at once (CVODE's rule).
     mixed_precision : bool
         Factorise the Newton matrix in float32 (the residual and the corrections stay float64),
         falling back to float64 factors where Newton does not converge with them (default;
@@ -485,6 +503,8 @@ class BDFIntegrator(Integrator):
         refactor_jacobian: bool = True,
         fresh_rate_safety: float = FRESH_RATE_SAFETY,
         slow_newton_refresh: int = 3,
+        refactor_on_failure: bool = True,
+        reuse_backoff: int = REUSE_BACKOFF,
         mixed_precision: bool = True,
         compiled: bool = True,
     ) -> None:
@@ -509,6 +529,10 @@ class BDFIntegrator(Integrator):
         if not self.fresh_rate_safety >= 0.0:
             raise ValueError(f"fresh_rate_safety = {fresh_rate_safety} is out of range: it must be >= 0")
         self.slow_newton_refresh = int(slow_newton_refresh)
+        self.refactor_on_failure = bool(refactor_on_failure)
+        self.reuse_backoff = int(reuse_backoff)
+        if self.reuse_backoff < 0:
+            raise ValueError(f"reuse_backoff = {reuse_backoff} is out of range: it must be >= 0")
         self.mixed_precision = bool(mixed_precision) and linear_solver == "block"
         self.compiled = bool(compiled) and linear_solver == "block"
 
@@ -544,6 +568,9 @@ class BDFIntegrator(Integrator):
         self._fresh_rate = 1.0  # Newton contraction rate at the last fresh factorisation
         self._iterations = 0  # Newton iterations of the last attempt
         self._fresh_newton = True  # ... and whether its Jacobian was evaluated in that step
+        self._reuse_failed = False  # Newton failed with an earlier step's Jacobian in this step
+        self._reuse_failures = 0  # consecutive steps in which that happened
+        self._backoff_left = 0  # steps still to start with a fresh Jacobian
 
     # ------------------------------------------------------------------ plumbing
     def _rhs(self, y: NDArray) -> NDArray:
@@ -693,7 +720,11 @@ class BDFIntegrator(Integrator):
 
         Refactorises (with a Jacobian at the predictor) when ``c`` has moved too far from
         the factorised one; when Newton fails with an older Jacobian, retries with a fresh
-        one; when it fails with a fresh Jacobian and float32 factors, retries with float64
+        one; when it fails with the Jacobian and factors of an earlier attempt of this step
+        (the retry after an error-test failure reuses them while ``c`` is within
+        ``refactor_threshold``), retries with a Jacobian at this predictor factorised at this
+        ``c`` (``refactor_on_failure``); when it fails with a fresh matrix and float32 factors,
+        retries with float64
         factors (kept for the next ``FLOAT64_HOLD`` factorisations if they converge: the
         failure was one of precision). Returns the outcome of the last attempt.
         """
@@ -712,7 +743,16 @@ class BDFIntegrator(Integrator):
             if outcome in (_CONVERGED, _PREDICTOR_OUT):
                 return outcome  # (a fresh Jacobian cannot help a predictor outside 0 < phi < 1)
             if not self.jac_current:
+                self._reuse_failed = True
                 self._refresh_jacobian(self._y_pred)
+                if not self._factor(c):
+                    return _SINGULAR
+            elif self.refactor_on_failure and c != self.c_lu:
+                # the Jacobian and factors of an earlier attempt of this step (cut by the
+                # error test): a Jacobian at this predictor, factorised at this c, before the
+                # step is cut
+                if self.refactor_jacobian:
+                    self._refresh_jacobian(self._y_pred)
                 if not self._factor(c):
                     return _SINGULAR
             elif self.lu.dtype == np.float32:
@@ -731,6 +771,7 @@ class BDFIntegrator(Integrator):
 
     def step(self) -> None:
         """Take one accepted step (retrying with smaller steps as needed)."""
+        self._reuse_failed = False
         while True:
             if self.h < self.min_step * max(1.0, abs(self.t)):
                 raise IntegrationError(
@@ -779,6 +820,30 @@ class BDFIntegrator(Integrator):
         elif 0 < self.slow_newton_refresh <= self._iterations and not self._fresh_newton:
             # slow convergence with an old Jacobian: the next step would likely fail with it
             self.lu = None  # refactorised with a Jacobian at the next predictor
+        if self.reuse_backoff > 0:
+            self._reuse_streak()
+
+    def _reuse_streak(self) -> None:
+        """After an accepted step: start the next step with a fresh Jacobian while Newton keeps
+        failing with the Jacobian of an earlier step (``reuse_backoff``).
+
+        Late in an arrested run (droplets sliding, steps of ~1e5) the Jacobian of the previous
+        step is too far from the current one for Newton to converge with it: every step first
+        spends two or three iterations on it, then refreshes it. After the second consecutive
+        step that tried and failed, the next 1, 2, 4, ... (at most ``reuse_backoff``) steps skip
+        that attempt; the step after them tries the old Jacobian again, and one that converges
+        with it ends the streak. (An isolated failure, common while the pattern coarsens, starts
+        no streak: there the next step's old Jacobian converges.)
+        """
+        if self._reuse_failed:
+            self._reuse_failures += 1
+            k = self._reuse_failures - 2
+            self._backoff_left = 0 if k < 0 else min(2 ** min(k, 30), self.reuse_backoff)
+        elif not self._fresh_newton:
+            self._reuse_failures = self._backoff_left = 0  # an earlier Jacobian converged
+        if self._backoff_left > 0:
+            self._backoff_left -= 1
+            self.lu = None  # refactorised with a Jacobian at the next predictor
 
     def _interpolate(self, t: float) -> NDArray:
         return interpolate(self.D, self.order, self.t, self.h, t)
@@ -801,8 +866,9 @@ class BDFIntegrator(Integrator):
         Time, step size, order, the difference array ``D`` (``D[0]`` is the state), the
         Jacobian, the coefficient of its factorisation (NaN: none) and its precision, the
         float64 hold after a mixed-precision fallback, the Newton convergence rates carried
-        between steps (the current one and that of the last fresh factorisation) and the work
-        counters (``stats_<counter>``).
+        between steps (the current one and that of the last fresh factorisation), the streak
+        of steps started with a fresh Jacobian (``reuse_backoff``) and the work counters
+        (``stats_<counter>``).
         """
         state: dict[str, Any] = {
             "t": self.t,
@@ -818,6 +884,8 @@ class BDFIntegrator(Integrator):
             "float64_hold": self._hold64,
             "newton_rate": self._rate,
             "fresh_rate": self._fresh_rate,
+            "reuse_failures": self._reuse_failures,
+            "reuse_backoff_left": self._backoff_left,
         }
         state.update(self._stats_state())
         return state
@@ -849,5 +917,7 @@ class BDFIntegrator(Integrator):
         integ._hold64 = int(state.get("float64_hold", 0))
         integ._rate = float(state["newton_rate"])
         integ._fresh_rate = float(state.get("fresh_rate", 1.0))
+        integ._reuse_failures = int(state.get("reuse_failures", 0))
+        integ._backoff_left = int(state.get("reuse_backoff_left", 0))
         integ.stats = BDFStats.from_dict({k[6:]: v for k, v in state.items() if k.startswith("stats_")})
         return integ
