@@ -82,6 +82,8 @@ def main() -> None:
     ap.add_argument("--arrest", type=float, default=3e5, help="time from which the count is fixed")
     ap.add_argument("--ref-factor", type=float, default=100.0, help="0: no reference run")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="run every entry this many times, interleaved, and keep the fastest")
     args = ap.parse_args()
     for name in args.problems.split(","):
         kw, L, t_end = PROBLEMS[name]
@@ -93,13 +95,18 @@ def main() -> None:
         y0 = disc.consistent_state(initial_profile(params, grid, args.seed, 1e-3))
         times = default_output_times(t_end)[1:]
         print(f"\n{name}-like: L = {L:g}, N = {disc.n_points}, t_end = {t_end:g}, rtol = {args.rtol:g}, "
-              f"atol = {args.atol:g}, {len(times)} output times")
-        results = {}
-        for entry in args.solvers.split(","):
-            solver, options, rt = parse_entry(entry, args.rtol)
-            integ, rows = run(disc, y0, times, solver, rt, args.atol * rt / args.rtol, options)
-            results[entry] = rows
-            st = integ.stats
+              f"atol = {args.atol:g}, {len(times)} output times"
+              + (f"; times: fastest of {args.repeat} interleaved runs" if args.repeat > 1 else ""))
+        run(disc, y0, times[:3], "bdf", args.rtol, args.atol, {})  # load the compiled kernels
+        results, integs = {}, {}
+        for _ in range(args.repeat):
+            for entry in args.solvers.split(","):
+                solver, options, rt = parse_entry(entry, args.rtol)
+                integ, rows = run(disc, y0, times, solver, rt, args.atol * rt / args.rtol, options)
+                if entry not in results or rows[-1]["wall"] < results[entry][-1]["wall"]:
+                    results[entry], integs[entry] = rows, integ
+        for entry, rows in results.items():
+            st = integs[entry].stats
             print(f"{entry}: {st.steps} steps, {st.failed_steps} failed ({st.error_test_failures} error "
                   f"test, {st.newton_failures} Newton), {st.jacobians} Jacobians, {st.factorizations} LU, "
                   f"{st.newton_iterations} Newton iterations, {rows[-1]['wall']:.2f} s; "

@@ -724,9 +724,8 @@ class BDFIntegrator(Integrator):
         (the retry after an error-test failure reuses them while ``c`` is within
         ``refactor_threshold``), retries with a Jacobian at this predictor factorised at this
         ``c`` (``refactor_on_failure``); when it fails with a fresh matrix and float32 factors,
-        retries with float64
-        factors (kept for the next ``FLOAT64_HOLD`` factorisations if they converge: the
-        failure was one of precision). Returns the outcome of the last attempt.
+        retries with float64 factors (kept for the next ``FLOAT64_HOLD`` factorisations if they
+        converge: the failure was one of precision). Returns the outcome of the last attempt.
         """
         if self.lu is None or abs(c / self.c_lu - 1.0) > self.refactor_threshold:
             if not self.jac_current and (self.refactor_jacobian or self.lu is None):
