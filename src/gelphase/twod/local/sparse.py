@@ -1,0 +1,111 @@
+r"""The sparse Newton matrix of the local 2D scheme, assembled by coloured complex-step derivatives.
+
+Every equation of the extended system (:meth:`LocalDiscretisation2D.extended_residual`) at a
+node depends only on unknowns at nodes at most :data:`~gelphase.twod.local.scheme.REACH` grid
+steps away along each axis (periodic distance). Unknowns of one field at nodes more than
+``2 REACH`` steps apart therefore never enter the same equation: one complex-step derivative of
+the residual along the sum of their unit vectors gives all their columns at once. The nodes of
+one field are coloured by ``(i mod s1, j mod s2)`` with periods ``s_a > 2 REACH`` chosen so that the
+periodic wrap keeps equal colours that far apart (:func:`colour_period`); the matrix takes
+``9 s1 s2`` residual evaluations, independently of the grid size once ``N_a >= s_a``.
+
+Gauge: constant ``u1``, ``u2`` (a translation, together with ``ut``) and constant ``p`` are null
+directions, and correspondingly the equations ``r_u1``, ``r_u2`` (translation invariance) and
+``r_J`` (the exact volume and the conservative Darcy term) each have rows that sum to a constant.
+:func:`newton_matrix` with ``gauge=True`` replaces the rows of ``r_J, r_u1, r_u2`` at node 0 by
+``dp = 0``, ``du1 = 0``, ``du2 = 0`` at node 0; for a residual whose ``r_J`` sums to zero (a
+history ``b`` of the exact mean swelling) the result is the Newton correction in that gauge.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import splu
+
+from .scheme import COMPLEX_STEP, N_EXTENDED, REACH
+
+__all__ = ["colour_period", "newton_matrix", "newton_correction", "GAUGE_ROWS"]
+
+#: (equation, unknown) pinned at node 0 in the gauged matrix: r_J -> p, r_u1 -> u1, r_u2 -> u2
+GAUGE_ROWS = ((0, 2), (1, 0), (2, 1))
+
+
+def colour_period(n: int, reach: int = REACH) -> int:
+    """The smallest period ``s > 2 reach`` such that nodes ``i, i'`` with ``i = i' mod s`` on a
+    periodic axis of ``n`` points are more than ``2 reach`` apart (``n`` itself if none)."""
+    need = 2 * reach + 1
+    for s in range(need, n + 1):
+        rem = n % s
+        if rem == 0 or rem >= need:
+            return s
+    return n
+
+
+def _owner(n: int, s: int, c: int, reach: int) -> np.ndarray:
+    """For every index on an axis of ``n`` points: the probed index of colour ``c`` (period
+    ``s``) within ``reach`` of it, or -1."""
+    own = np.full(n, -1)
+    for q in range(c, n, s):
+        for d in range(-reach, reach + 1):
+            own[(q + d) % n] = q
+    return own
+
+
+def newton_matrix(disc, w, b, c, *, gauge: bool = True) -> sp.csr_matrix:
+    """The Newton matrix of the extended system at ``disc.extend(w)`` (CSR, size ``9 N``)."""
+    W0 = disc.extend(w)
+    b = np.asarray(b, dtype=complex)
+    n1, n2 = disc.shape
+    N = n1 * n2
+    s1, s2 = colour_period(n1), colour_period(n2)
+    h = COMPLEX_STEP
+    rows, cols, vals = [], [], []
+    node = np.arange(N).reshape(n1, n2)
+    for c1 in range(s1):
+        own1 = _owner(n1, s1, c1, REACH)
+        for c2 in range(s2):
+            own2 = _owner(n2, s2, c2, REACH)
+            seen = (own1[:, None] >= 0) & (own2[None, :] >= 0)
+            col_node = np.where(seen, own1[:, None] * n2 + own2[None, :], -1)
+            probe = np.zeros((n1, n2))
+            probe[c1::s1, c2::s2] = 1.0
+            for f in range(N_EXTENDED):
+                V = np.zeros((N_EXTENDED, n1, n2))
+                V[f] = probe
+                D = disc.extended_residual(W0 + (1j * h) * V, b, c).imag / h
+                for e in range(N_EXTENDED):
+                    block = D[e]
+                    nz = seen & (block != 0.0)
+                    rows.append(e * N + node[nz])
+                    cols.append(f * N + col_node[nz])
+                    vals.append(block[nz])
+    rows = np.concatenate(rows)
+    cols = np.concatenate(cols)
+    vals = np.concatenate(vals)
+    if gauge:
+        drop = np.zeros(rows.shape, dtype=bool)
+        for e, f in GAUGE_ROWS:
+            drop |= rows == e * N
+        rows, cols, vals = rows[~drop], cols[~drop], vals[~drop]
+        rows = np.concatenate((rows, [e * N for e, _ in GAUGE_ROWS]))
+        cols = np.concatenate((cols, [f * N for _, f in GAUGE_ROWS]))
+        vals = np.concatenate((vals, np.ones(len(GAUGE_ROWS))))
+    M = sp.coo_matrix((vals, (rows, cols)), shape=(N_EXTENDED * N, N_EXTENDED * N)).tocsr()
+    M.sum_duplicates()
+    return M
+
+
+def newton_correction(disc, w, b, c) -> np.ndarray:
+    """The Newton correction of ``disc.residual`` at ``w`` (shape ``(3, N1, N2)``) from a SuperLU
+    factorisation of the gauged extended Newton matrix."""
+    n1, n2 = disc.shape
+    N = n1 * n2
+    r = disc.residual(w, b, c)
+    rhs = np.zeros(N_EXTENDED * N)
+    rhs[:3 * N] = -r.reshape(-1)
+    for e, _ in GAUGE_ROWS:
+        rhs[e * N] = 0.0
+    M = newton_matrix(disc, w, b, c, gauge=True).tocsc()
+    x = splu(M).solve(rhs)
+    return x[:3 * N].reshape(3, n1, n2)
