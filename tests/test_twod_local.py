@@ -1,0 +1,282 @@
+"""The local (P1) 2D scheme: exact discrete structure, linearisation, sparse Newton matrix.
+
+Each check is independent of the code it checks: the mechanics against complex-step derivatives
+of the discrete energy, conservation and dissipation identities at random states, discrete
+growth rates (from Jacobian-vector products of the residual) against the continuous dispersion
+relation of ``gelphase.twod.stability``, the coloured sparse Newton matrix against dense
+complex-step Jacobians, and its LU solve against a dense least-squares Newton correction.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gelphase.parameters import ParameterError
+from gelphase.twod import stability as st2
+from gelphase.twod.grid import ReferenceGrid
+from gelphase.twod.local import REACH, LocalDiscretisation2D, TriangleMesh, colour_period
+from gelphase.twod.local.modes import growth_rate, mode_wavevector
+from gelphase.twod.local.scheme import COMPLEX_STEP, N_EXTENDED
+
+LAWS = [{"rheology": "neo-hookean"}, {"rheology": "gent", "Jm": 20.0}]
+BASES = ["isotropic", "confined"]
+H = COMPLEX_STEP
+
+
+def _disc(law, base, *, ell=1.3, eta=0.7, shape=(12, 10), L=(9.0, 7.0), chi=2.5, phi0=0.9):
+    params = dict(phi_mean=0.4, chi=chi, G=0.05, K=0.03, ell=ell, phi0=phi0, **law)
+    grid = ReferenceGrid(L[0], L[1], shape[0], shape[1], ell=ell)
+    return LocalDiscretisation2D(params, grid, base, couple_modulus=eta)
+
+
+def _random_state(disc, seed=0, amp=0.05):
+    rng = np.random.default_rng(seed)
+    u1, u2 = (amp * rng.standard_normal(disc.shape) for _ in range(2))
+    p = 0.1 * rng.standard_normal(disc.shape)
+    return np.stack((u1, u2, p)), rng
+
+
+def _params(disc):
+    return {k: v for k, v in disc.values.items() if not (isinstance(v, float) and np.isnan(v))}
+
+
+# ---------------------------------------------------------------------- mesh operators
+def test_p1_stiffness_is_the_five_point_laplacian_and_the_kernel_is_its_helmholtz_inverse():
+    grid = ReferenceGrid(9.0, 7.0, 12, 10, ell=1.3)
+    m = TriangleMesh(grid)
+    rng = np.random.default_rng(0)
+    v, w = rng.standard_normal((2,) + grid.shape)
+    g1, g2 = m.gradient(v)
+    stiffness = m.gradient_adjoint(m.triangle_area * g1, m.triangle_area * g2)
+    np.testing.assert_allclose(-stiffness / m.node_area, m.laplacian(v), atol=1e-12)
+    # adjoints are transposes
+    a1, a2 = rng.standard_normal((2, 2) + grid.shape)
+    assert np.sum(a1 * g1 + a2 * g2) == pytest.approx(np.sum(m.gradient_adjoint(a1, a2) * v), rel=1e-13)
+    t = rng.standard_normal((2,) + grid.shape)
+    assert np.sum(t * m.vertex_mean(v)) == pytest.approx(np.sum(m.vertex_mean_adjoint(t) * v), rel=1e-13)
+    # the kernel: inverse of the local Helmholtz operator, symmetric, mean preserving
+    np.testing.assert_allclose(m.helmholtz(m.smooth(v)), v, atol=1e-12)
+    assert np.sum(w * m.smooth(v)) == pytest.approx(np.sum(v * m.smooth(w)), rel=1e-13)
+    assert np.mean(m.smooth(v)) == pytest.approx(np.mean(v), abs=1e-14)
+    # the P1 gradient of a linear function is exact on every triangle
+    X1, X2 = grid.coordinates()
+    d1, d2 = m.gradient(0.3 * X1 - 0.7 * X2 + 0 * X1)  # periodic only away from the wrap
+    inner = np.s_[:, :-1, :-1]
+    np.testing.assert_allclose(d1[inner], 0.3, atol=1e-12)
+    np.testing.assert_allclose(d2[inner], -0.7, atol=1e-12)
+
+
+# ---------------------------------------------------------------------- 1. mechanics = gradient
+@pytest.mark.parametrize("law", LAWS, ids=["nh", "gent"])
+@pytest.mark.parametrize("base", BASES)
+@pytest.mark.parametrize("eta", [0.0, 0.7])
+@pytest.mark.parametrize("ell", [0.0, 1.0])
+def test_mechanics_is_the_gradient_of_the_discrete_energy(law, base, eta, ell):
+    r"""A_i r_u . v = d/de [Psi_h - sum_i A_i p_i J_i](u + e v) (complex step), every term of the
+    energy active."""
+    disc = _disc(law, base, eta=eta, ell=ell)
+    w, rng = _random_state(disc, seed=1)
+    u1, u2, p = w
+    v1, v2 = rng.standard_normal((2,) + disc.shape)
+    A = disc.mesh.node_area
+    r = disc.mechanics(u1, u2, p)
+    analytic = A * np.sum(r[0] * v1 + r[1] * v2)
+    z1, z2 = u1 + 1j * H * v1, u2 + 1j * H * v2
+    lagrangian = disc.free_energy(z1, z2) - A * np.sum(p * disc.fields(z1, z2).Jn)
+    assert lagrangian.imag / H == pytest.approx(analytic, rel=1e-12)
+    # and the energy gradient alone
+    G = disc.energy_gradient(u1, u2)
+    assert disc.free_energy(z1, z2).imag / H == pytest.approx(np.sum(G[0] * v1 + G[1] * v2), rel=1e-12)
+    terms = disc.energy_terms(u1, u2)
+    assert all(abs(x) > 0 for k, x in terms.items() if k != "rotation" or eta > 0)
+
+
+# ---------------------------------------------------------------------- 2. exact discrete properties
+@pytest.mark.parametrize("base", BASES)
+def test_volume_and_network_mass_are_exact_for_any_displacement(base):
+    disc = _disc(LAWS[1], base)
+    g, m = disc.grid, disc.mesh
+    for seed in range(3):
+        w, _ = _random_state(disc, seed=seed, amp=0.1)
+        s = disc.fields(w[0], w[1])
+        assert np.ptp(s.Jn) > 0.2 and np.ptp(s.J) > 0.5
+        volume = disc.J_mean * g.L1 * g.L2
+        assert m.triangle_area * np.sum(s.J) == pytest.approx(volume, rel=1e-13)
+        assert m.node_area * np.sum(s.Jn) == pytest.approx(volume, rel=1e-13)
+        assert m.node_area * np.sum(s.phi * s.Jn) == pytest.approx(disc.phi0 * g.L1 * g.L2, rel=1e-13)
+        darcy = disc.darcy(*w)
+        assert abs(np.sum(darcy)) <= 1e-13 * np.sum(np.abs(darcy))
+
+
+@pytest.mark.parametrize("base", BASES)
+def test_dissipation_identity(base):
+    """sum_i A_i p_i Darcy_i = -sum_T |T| m_T grad p . A_T grad p < 0 (discrete integration by
+    parts; the P1 stiffness in the deformed metric is symmetric)."""
+    disc = _disc(LAWS[1], base)
+    w, _ = _random_state(disc, seed=2, amp=0.1)
+    rate = disc.mesh.node_area * np.sum(w[2] * disc.darcy(*w))
+    dissipation = disc.dissipation(*w)
+    assert dissipation > 0
+    assert rate == pytest.approx(-dissipation, rel=1e-13)
+
+
+def test_energy_rate_at_mechanical_equilibrium_is_the_pressure_work():
+    """At a solution of a BDF step (Newton with the sparse matrix, quadratic convergence), the
+    mechanics holds, so along any displacement rate dPsi_h/dt = sum_i A_i p_i dJ_i/dt: with
+    dJ/dt = Darcy this is -dissipation <= 0."""
+    disc = _disc(LAWS[1], "confined", shape=(8, 8), L=(6.0, 5.0))
+    rng = np.random.default_rng(4)
+    b = disc.J_mean * (1.0 + 0.05 * rng.standard_normal(disc.shape))
+    b += disc.J_mean - b.mean()
+    c = 0.5
+    w = np.zeros((3,) + disc.shape)
+    norms = []
+    for _ in range(8):
+        r = disc.residual(w, b, c)
+        norms.append(np.max(np.abs(r)))
+        if norms[-1] < 1e-12:
+            break
+        w = w + disc.newton_correction(w, b, c)
+    assert norms[-1] < 1e-12
+    # quadratic convergence (exact Jacobian): measured 0.26, 8.2e-3, 5.9e-5, 2.9e-9, 1.3e-14
+    assert all(b < 10.0 * a * a for a, b in zip(norms[1:-1], norms[2:-1]))
+    u1, u2, p = w
+    v1, v2 = rng.standard_normal((2,) + disc.shape)
+    z1, z2 = u1 + 1j * H * v1, u2 + 1j * H * v2
+    energy_rate = disc.free_energy(z1, z2).imag / H
+    work = disc.mesh.node_area * np.sum(p * disc.fields(z1, z2).Jn.imag / H)
+    assert energy_rate == pytest.approx(work, rel=1e-10, abs=1e-12 * np.abs(work))
+    assert np.ptp(disc.fields(u1, u2).Jn) > 0.2
+
+
+# ---------------------------------------------------------------------- 3. linear stability
+MODES = [(1, 0), (0, 1), (2, 0), (1, 1), (2, -1), (1, -1)]
+
+
+@pytest.mark.parametrize("law", LAWS, ids=["nh", "gent"])
+@pytest.mark.parametrize("base", BASES)
+def test_discrete_growth_rates_converge_at_second_order(law, base):
+    """Growth rates of grid modes of the linearised semi-discrete DAE at fixed reference
+    wavevectors (axes and oblique) on h = L/8, L/16, L/32 against the continuous dispersion
+    relation with the same couple modulus: observed order > 1.8 on both refinements."""
+    eta = 0.7
+    L = (20.0, 16.0)
+    discs = [_disc(law, base, eta=eta, shape=(n, n), L=L) for n in (8, 16, 32)]
+    exact, finest = [], []
+    for mode in MODES:
+        K1, K2 = mode_wavevector(discs[0], *mode)
+        exact.append(float(st2.growth_rate_wavevector(K1, K2, _params(discs[0]), base=base, couple_modulus=eta)))
+        errors = [abs(growth_rate(d, *mode) - exact[-1]) for d in discs]
+        orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+        assert np.all(orders > 1.8), (mode, errors, orders)
+        finest.append(errors[-1])
+    assert max(finest) < 0.1 * max(np.abs(exact))  # h = L/32: measured up to 0.08
+
+
+def test_rotation_asymmetry_of_the_mesh_is_second_order():
+    """Isotropic square cell: the mesh is symmetric under X1 <-> X2 (mode (1, 0) and (0, 1) grow
+    alike) but not under a 90-degree rotation; the growth rates of (1, 1) and (1, -1) differ
+    by O(h^2)."""
+    diffs = []
+    for n in (8, 16, 32):
+        d = _disc(LAWS[1], "isotropic", shape=(n, n), L=(16.0, 16.0))
+        assert growth_rate(d, 1, 0) == pytest.approx(growth_rate(d, 0, 1), rel=1e-12)
+        diffs.append(abs(growth_rate(d, 1, 1) - growth_rate(d, 1, -1)))
+    orders = np.log2(np.array(diffs[:-1]) / np.array(diffs[1:]))
+    assert diffs[0] > 0 and np.all(orders > 1.8), (diffs, orders)
+
+
+# ---------------------------------------------------------------------- 4. the sparse Newton matrix
+def _dense(fun, x0, n):
+    out = []
+    for k in range(n):
+        v = np.zeros(n)
+        v[k] = 1.0
+        out.append(fun(x0 + (1j * H) * v.reshape(x0.shape)).imag.ravel() / H)
+    return np.array(out).T
+
+
+@pytest.mark.parametrize("law, base, ell, eta", [(LAWS[1], "confined", 1.3, 0.7),
+                                                 (LAWS[0], "isotropic", 0.0, 0.0)])
+def test_sparse_newton_matrix_equals_the_dense_linearisation(law, base, ell, eta):
+    """The coloured complex-step matrix (grid 16 x 14: several probes per colour along each
+    axis) equals the dense complex-step Jacobian of the extended system entry by entry; the
+    extended system at the FFT-smoothed auxiliaries reproduces the residual; its gauged LU solve
+    gives the Newton correction of the original system (dense least squares, up to the gauge)."""
+    disc = _disc(law, base, ell=ell, eta=eta, shape=(16, 14), L=(12.0, 9.0))
+    assert colour_period(16) < 16 and colour_period(14) < 14
+    w, rng = _random_state(disc, seed=3)
+    b = disc.fields(w[0], w[1]).Jn * (1.0 + 0.01 * rng.standard_normal(disc.shape))
+    b += disc.J_mean - b.mean()
+    c = 0.8
+    Wx = disc.extend(w)
+    R = disc.extended_residual(Wx, b, c)
+    r = disc.residual(w, b, c)
+    assert np.max(np.abs(R[:3] - r)) <= 1e-13 * np.max(np.abs(r))
+    assert np.max(np.abs(R[3:])) <= 1e-13 * max(1.0, np.max(np.abs(Wx[3:])))
+    N = disc.grid.size
+    bc = b.astype(complex)
+    dense = _dense(lambda x: disc.extended_residual(x, bc, c), Wx, N_EXTENDED * N)
+    M = disc.newton_matrix(w, b, c, gauge=False)
+    assert np.max(np.abs(M.toarray() - dense)) <= 1e-12 * np.max(np.abs(dense))
+    # the Newton correction of the original (non-extended) system
+    D = _dense(lambda x: disc.residual(x, bc, c), w, 3 * N)
+    dw = disc.newton_correction(w, b, c)
+    assert np.max(np.abs(D @ dw.ravel() + r.ravel())) <= 1e-11 * np.max(np.abs(r))
+    ref = np.linalg.lstsq(D, -r.ravel(), rcond=None)[0].reshape(dw.shape)
+    gauge = lambda a: a - a.mean(axis=(1, 2), keepdims=True)  # noqa: E731
+    assert np.max(np.abs(gauge(dw) - gauge(ref))) <= 1e-10 * np.max(np.abs(ref))
+    assert np.allclose(dw[:, 0, 0], 0.0)
+
+
+def test_sparse_newton_matrix_has_bounded_nonzeros_per_row():
+    """Nonzeros per row (and the number of residual evaluations of the assembly) do not grow
+    with the grid: 8 x 8, 16 x 16 and 32 x 32 give the same counts."""
+    counts = []
+    for n in (8, 16, 32):
+        disc = _disc(LAWS[1], "confined", shape=(n, n), L=(0.6 * n, 0.5 * n))
+        w, _ = _random_state(disc, seed=5)
+        M = disc.newton_matrix(w, disc.fields(w[0], w[1]).Jn, 0.8, gauge=False)
+        per_row = np.diff(M.indptr).reshape(N_EXTENDED, -1)
+        counts.append((per_row.max(axis=1).tolist(), per_row.sum() / per_row.size))
+        assert colour_period(n) == 8
+    # the largest count per equation is the same on every grid (the mean varies by entries that
+    # happen to vanish at the state)
+    assert counts[0][0] == counts[1][0] == counts[2][0], counts
+    assert max(counts[0][0]) <= N_EXTENDED * (2 * REACH + 1) ** 2
+    assert max(counts[0][0]) == 101 and all(m < 37 for _, m in counts)
+
+
+# ---------------------------------------------------------------------- 5. bad input
+def test_bad_input_gets_clear_messages():
+    grid = ReferenceGrid(8.0, 8.0, 8, 8, ell=1.0)
+    ok = dict(phi_mean=0.4, chi=2.5, G=0.05, K=0.05, ell=1.0)
+    with pytest.raises(ParameterError, match=r"G = 0.0 is out of range for a 2D run: it must be > 0"):
+        LocalDiscretisation2D({**ok, "G": 0.0}, grid, "isotropic")
+    with pytest.raises(ParameterError, match=r"stress = 'paper' is not available in two dimensions"):
+        LocalDiscretisation2D({**ok, "stress": "paper"}, grid, "isotropic")
+    with pytest.raises(ParameterError, match=r"flux = 'B' is not available in two dimensions"):
+        LocalDiscretisation2D({**ok, "flux": "B"}, grid, "isotropic")
+    with pytest.raises(ParameterError, match=r"base = 'sheared' is not a known base state"):
+        LocalDiscretisation2D(ok, grid, "sheared")
+    for bad in (-1, float("nan"), "soft", [1.0, 2.0]):
+        with pytest.raises(ParameterError, match=r"couple_modulus = .* is out of range: it must be a finite number >= 0"):
+            LocalDiscretisation2D(ok, grid, "isotropic", couple_modulus=bad)
+    with pytest.raises(ParameterError, match=r"grid ell = 1.0 differs from the parameters' ell = 2.0"):
+        LocalDiscretisation2D({**ok, "ell": 2.0}, grid, "isotropic")
+    with pytest.raises(ParameterError, match=r"grid = \(8, 8\) is not a ReferenceGrid"):
+        LocalDiscretisation2D(ok, (8, 8), "isotropic")
+    with pytest.raises(ParameterError, match=r"chi = .*: a 2D run takes one value per parameter"):
+        LocalDiscretisation2D({**ok, "chi": [2.5, 3.0]}, grid, "isotropic")
+    with pytest.raises(ParameterError, match=r"not admissible for rheology = 'gent'"):
+        LocalDiscretisation2D({**ok, "rheology": "gent", "Jm": 1.0}, grid, "confined")
+    disc = LocalDiscretisation2D(ok, grid, "isotropic")
+    with pytest.raises(ParameterError, match=r"w has shape \(2, 8, 8\): expected \(3, 8, 8\) on this grid"):
+        disc.residual(np.zeros((2, 8, 8)), np.ones((8, 8)), 1.0)
+    with pytest.raises(ParameterError, match=r"b has shape \(8, 9\): expected \(8, 8\) on this grid"):
+        disc.residual(np.zeros((3, 8, 8)), np.ones((8, 9)), 1.0)
+    with pytest.raises(ParameterError, match=r"W has shape \(3, 8, 8\): expected \(9, 8, 8\)"):
+        disc.extended_residual(np.zeros((3, 8, 8)), np.ones((8, 8)), 1.0)
+    with pytest.raises(ParameterError, match=r"u1 has dtype <U1: expected numbers"):
+        disc.free_energy(np.full((8, 8), "a"), np.zeros((8, 8)))
