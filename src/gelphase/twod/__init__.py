@@ -20,6 +20,9 @@ Modules
 ``grid``, ``discretisation``, ``krylov``, ``integrator``
     the reference grid, the pseudo-spectral semi-discrete model and its Newton-Krylov NDF
     integrator.
+``local``
+    a local (P1 finite-element) semi-discrete model on the triangulated reference grid whose
+    Newton matrix is sparse (``docs/model2d.md`` section 11; no time integrator yet).
 ``simulation``, ``observers``, ``output``
     2D runs (:func:`simulate`, :class:`Simulation2D`): initial state, observers, streaming
     netCDF output, checkpoints and resume (``docs/twod.md``).

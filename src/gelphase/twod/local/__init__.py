@@ -3,7 +3,7 @@
 ``mesh``
     the uniformly oriented triangulation of the periodic reference grid and its P1 operators;
 ``scheme``
-    :class:`LocalDiscretisation2D`: the discrete energy, its gradient, the mechanics and Darcy
+    :class:`~gelphase.twod.local.scheme.LocalDiscretisation2D`: the discrete energy, its gradient, the mechanics and Darcy
     equations, the Newton residual and the extended (local) system;
 ``sparse``
     the sparse Newton matrix of the extended system by coloured complex-step derivatives, and

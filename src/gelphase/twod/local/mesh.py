@@ -41,7 +41,7 @@ def shift(a: NDArray, d1: int, d2: int) -> NDArray:
 
 
 class TriangleMesh:
-    """The uniformly oriented P1 triangulation of a periodic :class:`ReferenceGrid`."""
+    """The uniformly oriented P1 triangulation of a periodic :class:`~gelphase.twod.grid.ReferenceGrid`."""
 
     def __init__(self, grid: ReferenceGrid):
         self.grid = grid

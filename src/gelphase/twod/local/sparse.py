@@ -1,6 +1,7 @@
 r"""The sparse Newton matrix of the local 2D scheme, assembled by coloured complex-step derivatives.
 
-Every equation of the extended system (:meth:`LocalDiscretisation2D.extended_residual`) at a
+Every equation of the extended system
+(:meth:`~gelphase.twod.local.scheme.LocalDiscretisation2D.extended_residual`) at a
 node depends only on unknowns at nodes at most :data:`~gelphase.twod.local.scheme.REACH` grid
 steps away along each axis (periodic distance). Unknowns of one field at nodes more than
 ``2 REACH`` steps apart therefore never enter the same equation: one complex-step derivative of
