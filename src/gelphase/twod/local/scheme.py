@@ -408,7 +408,7 @@ class LocalDiscretisation2D:
         :meth:`residual` with the auxiliary fields taken from ``W`` (no FFT), then the Helmholtz
         equations :math:`(1 - \ell^2\Delta_h)x - s(u, \ldots) = 0` of
         ``ut1, ut2, zeta, lam1, lam2, mu``. Every row at a node depends on unknowns at most
-        :data:`REACH` grid steps away."""
+        :data:`~gelphase.twod.local.scheme.REACH` grid steps away."""
         W = self._check("W", W, (N_EXTENDED,))
         b = self._check("b", b)
         u1, u2, p, ut1, ut2, zeta, lam1, lam2, mu = W
@@ -424,7 +424,7 @@ class LocalDiscretisation2D:
 
     def newton_matrix(self, w: NDArray, b: NDArray, c: float, *, gauge: bool = True):
         """The sparse Newton matrix of the extended system at ``extend(w)`` (scipy CSR, unknowns
-        ordered field by field as :data:`EXTENDED_FIELDS`, nodes row-major); with ``gauge`` the
+        ordered field by field as :data:`~gelphase.twod.local.scheme.EXTENDED_FIELDS`, nodes row-major); with ``gauge`` the
         rows of ``r_J, r_u1, r_u2`` at node 0 are replaced by ``dp = du1 = du2 = 0`` there
         (:func:`gelphase.twod.local.sparse.newton_matrix`)."""
         from .sparse import newton_matrix
