@@ -280,3 +280,21 @@ def test_bad_input_gets_clear_messages():
         disc.extended_residual(np.zeros((3, 8, 8)), np.ones((8, 8)), 1.0)
     with pytest.raises(ParameterError, match=r"u1 has dtype <U1: expected numbers"):
         disc.free_energy(np.full((8, 8), "a"), np.zeros((8, 8)))
+
+
+def test_null_directions_of_the_newton_matrix():
+    """The gauges (uniform u1, u2 and p) are the only null directions of a BDF Newton matrix
+    (c > 0), at the homogeneous state and at a random one. At c = 0 the homogeneous state has
+    three more: the pressure on the Nyquist modes (pi, 0), (0, pi), (pi, pi), which the nodal
+    swelling (a central difference) does not see (docs/model2d.md section 11)."""
+    disc = _disc(LAWS[0], "isotropic", shape=(8, 8), L=(4.0, 4.0))
+    N = disc.grid.size
+    b = np.full(disc.shape, disc.J_mean, dtype=complex)
+    homogeneous = np.zeros((3,) + disc.shape)
+    random_state, _ = _random_state(disc, seed=6)
+    for w, c, nulls in [(homogeneous, 1.0, 3), (homogeneous, 0.0, 6), (random_state, 0.0, 3),
+                        (random_state, 1.0, 3)]:
+        D = _dense(lambda x: disc.residual(x, b, c), w, 3 * N)
+        sv = np.linalg.svd(D, compute_uv=False)
+        assert np.sum(sv < 1e-12 * sv[0]) == nulls, (c, sv[-8:])
+        assert sv[-nulls - 1] > 1e-5 * sv[0]
