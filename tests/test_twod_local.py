@@ -298,3 +298,35 @@ def test_null_directions_of_the_newton_matrix():
         sv = np.linalg.svd(D, compute_uv=False)
         assert np.sum(sv < 1e-12 * sv[0]) == nulls, (c, sv[-8:])
         assert sv[-nulls - 1] > 1e-5 * sv[0]
+
+
+@pytest.mark.parametrize("law", LAWS, ids=["nh", "gent"])
+@pytest.mark.parametrize("base", BASES)
+@pytest.mark.parametrize("ell, eta", [(0.0, 0.0), (1.3, 0.7)])
+def test_nonlinear_energy_and_dissipation_converge_to_the_spectral_scheme(law, base, ell, eta):
+    """At a smooth, strongly deformed state (every term of the energy nonlinear) Psi_h and the
+    Darcy dissipation of the local scheme approach those of the pseudo-spectral scheme (exact
+    to round-off on such fields) at second order."""
+    from gelphase.twod.discretisation import Discretisation2D
+
+    L = (9.0, 7.0)
+    params = dict(phi_mean=0.4, chi=2.5, G=0.05, K=0.03, ell=ell, phi0=0.9, **law)
+    de, dd, ref = [], [], None
+    for n in (8, 16, 32):
+        grid = ReferenceGrid(L[0], L[1], n, n, ell=ell)
+        X1, X2 = grid.coordinates()
+        k1, k2 = 2 * np.pi / L[0], 2 * np.pi / L[1]
+        u1 = 0.3 * np.sin(k1 * X1 + 0.3) * np.cos(k2 * X2) + 0.2 * np.cos(k2 * X2 + 1.0)
+        u2 = 0.25 * np.cos(k1 * X1 - k2 * X2) + 0.1 * np.sin(k1 * X1)
+        p = np.cos(k1 * X1 + 2 * k2 * X2) + 0.5 * np.sin(k2 * X2)
+        local = LocalDiscretisation2D(params, grid, base, couple_modulus=eta)
+        spectral = Discretisation2D(params, grid, base, couple_modulus=eta)
+        de.append(local.free_energy(u1, u2) - spectral.free_energy(u1, u2))
+        dd.append(-local.mesh.node_area * np.sum(p * local.darcy(u1, u2, p))
+                  + grid.cell_area * np.sum(p * spectral.darcy(u1, u2, p)))
+        ref = (spectral.free_energy(u1, u2), grid.cell_area * np.sum(p * spectral.darcy(u1, u2, p)))
+    # relative tolerances at h = L/32 (|K| h up to 0.4 for the pressure): measured up to 1.4e-3, 1.2e-2
+    for diff, scale, tol in ((de, ref[0], 2e-3), (dd, ref[1], 2e-2)):
+        orders = np.log2(np.abs(np.array(diff[:-1]) / np.array(diff[1:])))
+        assert np.all(orders > 1.7) and orders[-1] > 1.9, (diff, orders)
+        assert abs(diff[-1]) < tol * abs(scale)
