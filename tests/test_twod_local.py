@@ -283,21 +283,41 @@ def test_bad_input_gets_clear_messages():
 
 
 def test_null_directions_of_the_newton_matrix():
-    """The gauges (uniform u1, u2 and p) are the only null directions of a BDF Newton matrix
-    (c > 0), at the homogeneous state and at a random one. At c = 0 the homogeneous state has
-    three more: the pressure on the Nyquist modes (pi, 0), (0, pi), (pi, pi), which the nodal
-    swelling (a central difference) does not see (docs/model2d.md section 11)."""
-    disc = _disc(LAWS[0], "isotropic", shape=(8, 8), L=(4.0, 4.0))
+    """On a 12 x 12 grid (divisible by 2 and 3): the gauges (uniform u1, u2 and p) are the only
+    null directions of a BDF Newton matrix (c > 0), at the homogeneous state and at a random one.
+    At c = 0 the homogeneous state has five more, the pressure on the modes that the linearised
+    nodal swelling does not see: the Nyquist modes (pi, 0), (0, pi), (pi, pi) and the two
+    modes of period three along the mesh diagonal, (2 pi/3, 2 pi/3) and (4 pi/3, 4 pi/3); at a
+    random state the last two remain (docs/model2d.md section 11)."""
+    disc = _disc(LAWS[0], "isotropic", shape=(12, 12), L=(6.0, 6.0))
     N = disc.grid.size
     b = np.full(disc.shape, disc.J_mean, dtype=complex)
     homogeneous = np.zeros((3,) + disc.shape)
     random_state, _ = _random_state(disc, seed=6)
-    for w, c, nulls in [(homogeneous, 1.0, 3), (homogeneous, 0.0, 6), (random_state, 0.0, 3),
+    for w, c, nulls in [(homogeneous, 1.0, 3), (homogeneous, 0.0, 8), (random_state, 0.0, 5),
                         (random_state, 1.0, 3)]:
         D = _dense(lambda x: disc.residual(x, b, c), w, 3 * N)
         sv = np.linalg.svd(D, compute_uv=False)
-        assert np.sum(sv < 1e-12 * sv[0]) == nulls, (c, sv[-8:])
-        assert sv[-nulls - 1] > 1e-5 * sv[0]
+        assert np.sum(sv < 1e-12 * sv[0]) == nulls, (c, sv[-10:])
+        assert sv[-nulls - 1] > 1e-6 * sv[0]
+
+
+def test_nodal_swelling_misses_the_period_three_diagonal_modes():
+    """The vertex mean of p = cos(2 pi (i + j)/3) vanishes on every triangle, so on a grid
+    divisible by 3 that pressure does not act on the mechanics at any state, and the nodal
+    swelling J_i(u) has no Fourier component on the modes (N1/3, N2/3), (2N1/3, 2N2/3) for any
+    displacement (the adjoint statement)."""
+    disc = _disc(LAWS[1], "confined", shape=(12, 9), L=(6.0, 5.0))
+    w, _ = _random_state(disc, seed=7, amp=0.1)
+    i, j = np.meshgrid(np.arange(12), np.arange(9), indexing="ij")
+    mode = np.cos(2 * np.pi * (i / 3 + j / 3) + 0.4)
+    assert np.max(np.abs(disc.mesh.vertex_mean(mode))) < 1e-14
+    base = disc.mechanics(*w)
+    shifted = disc.mechanics(w[0], w[1], w[2] + mode)
+    assert np.max(np.abs(shifted - base)) <= 1e-14 * np.max(np.abs(base))
+    J_hat = np.fft.fft2(disc.fields(w[0], w[1]).Jn)
+    assert np.abs(J_hat[4, 3]) < 1e-13 * np.abs(J_hat).sum() and np.abs(J_hat[8, 6]) < 1e-13 * np.abs(J_hat).sum()
+    assert np.abs(J_hat[4, 0]) > 1e-3 * np.abs(J_hat).sum() / J_hat.size
 
 
 @pytest.mark.parametrize("law", LAWS, ids=["nh", "gent"])
@@ -330,3 +350,15 @@ def test_nonlinear_energy_and_dissipation_converge_to_the_spectral_scheme(law, b
         orders = np.log2(np.abs(np.array(diff[:-1]) / np.array(diff[1:])))
         assert np.all(orders > 1.7) and orders[-1] > 1.9, (diff, orders)
         assert abs(diff[-1]) < tol * abs(scale)
+
+
+def test_singular_newton_system_is_reported():
+    """c = 0 at the homogeneous state (Nyquist pressure modes undetermined): a clear error, not a
+    correction of size 1e13."""
+    disc = _disc(LAWS[0], "isotropic", shape=(8, 8), L=(4.0, 4.0))
+    b = np.full(disc.shape, disc.J_mean)
+    b[0, 0] += 0.01
+    b += disc.J_mean - b.mean()
+    with pytest.raises(np.linalg.LinAlgError, match=r"the Newton matrix is singular at c = 0.0.*use c > 0"):
+        disc.newton_correction(np.zeros((3, 8, 8)), b, 0.0)
+    assert np.all(np.isfinite(disc.newton_correction(np.zeros((3, 8, 8)), b, 0.5)))

@@ -26,10 +26,13 @@ from scipy.sparse.linalg import splu
 
 from .scheme import COMPLEX_STEP, N_EXTENDED, REACH
 
-__all__ = ["colour_period", "newton_matrix", "newton_correction", "GAUGE_ROWS"]
+__all__ = ["colour_period", "newton_matrix", "newton_correction", "GAUGE_ROWS", "PIVOT_RATIO"]
 
 #: (equation, unknown) pinned at node 0 in the gauged matrix: r_J -> p, r_u1 -> u1, r_u2 -> u2
 GAUGE_ROWS = ((0, 2), (1, 0), (2, 1))
+#: a factorisation whose smallest pivot is below this fraction of its largest is reported as
+#: singular (regular Newton matrices of the tests have ratios above 1e-3; singular ones 1e-16)
+PIVOT_RATIO = 1e-12
 
 
 def colour_period(n: int, reach: int = REACH) -> int:
@@ -99,7 +102,8 @@ def newton_matrix(disc, w, b, c, *, gauge: bool = True) -> sp.csr_matrix:
 
 def newton_correction(disc, w, b, c) -> np.ndarray:
     """The Newton correction of ``disc.residual`` at ``w`` (shape ``(3, N1, N2)``) from a SuperLU
-    factorisation of the gauged extended Newton matrix."""
+    factorisation of the gauged extended Newton matrix; ``numpy.linalg.LinAlgError`` if the
+    matrix is singular (smallest pivot below :data:`PIVOT_RATIO` of the largest)."""
     n1, n2 = disc.shape
     N = n1 * n2
     r = disc.residual(w, b, c)
@@ -108,5 +112,19 @@ def newton_correction(disc, w, b, c) -> np.ndarray:
     for e, _ in GAUGE_ROWS:
         rhs[e * N] = 0.0
     M = newton_matrix(disc, w, b, c, gauge=True).tocsc()
-    x = splu(M).solve(rhs)
+    try:
+        lu = splu(M)
+    except RuntimeError as err:  # SuperLU: "Factor is exactly singular"
+        raise np.linalg.LinAlgError(f"the Newton matrix is singular at c = {c!r} ({err})") from err
+    pivots = np.abs(lu.U.diagonal())
+    ratio = float(pivots.min() / pivots.max())
+    if not ratio > PIVOT_RATIO:
+        raise np.linalg.LinAlgError(
+            f"the Newton matrix is singular at c = {c!r}: smallest/largest pivot = {ratio:.1e}. "
+            "With c = 0 the pressure modes that the nodal swelling does not see are undetermined "
+            "(the Nyquist modes at the homogeneous state; on a grid divisible by 3 the modes of "
+            "period three along the mesh diagonal at every state; docs/model2d.md section 11): "
+            "use c > 0"
+        )
+    x = lu.solve(rhs)
     return x[:3 * N].reshape(3, n1, n2)
