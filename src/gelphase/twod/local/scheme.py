@@ -44,11 +44,25 @@ the nodal swelling is the mean over the six triangles of a node,
     A_i\frac{\mathrm dJ_i}{\mathrm dt} = -\sum_T|T|\,(\nabla_hN_i)_T\cdot m_TA_T(\nabla_hp)_T,
     \quad m_T = 1 - \phi_0/J_T .
 
-Exact discrete properties (``tests/test_twod_local.py``; proofs in ``docs/model2d.md``,
-section 11): the cell volume :math:`\sum_iA_iJ_i = \sum_T|T|J_T = \det\bar F\,L_1L_2` for every
-periodic ``u``; the network mass :math:`\sum_iA_i\phi_iJ_i = \phi_0L_1L_2`; the Darcy right-hand
-side sums to zero; :math:`\dot\Psi_h = \sum_iA_ip_i\dot J_i = -\sum_T|T|m_T\nabla_hp\cdot
-A_T\nabla_hp \le 0` on solutions.
+Exact discrete properties (``tests/test_twod_local.py``; ``docs/model2d.md`` section 11):
+
+* cell volume :math:`\sum_iA_iJ_i = \sum_T|T|J_T = \det\bar F\,L_1L_2` for every periodic ``u``:
+  :math:`J_T = \det\bar F + \operatorname{cof}\bar F:\nabla_hu_T + \det\nabla_hu_T`, the mean of
+  :math:`\nabla u_h` over the periodic cell is zero and :math:`\det\nabla u_h` is a divergence
+  for the continuous piecewise linear :math:`u_h`; each triangle has three vertices;
+* network mass :math:`\sum_iA_i\phi_iJ_i = \phi_0L_1L_2`, node by node;
+* the Darcy right-hand side sums to zero (:math:`\sum_iN_i = 1`);
+* :math:`\sum_iA_ip_i\dot J_i = -\sum_T|T|m_T\nabla_hp\cdot A_T\nabla_hp`
+  (:math:`\sum_ip_i\nabla N_i = \nabla p_h`), and on solutions of the mechanics
+  :math:`\dot\Psi_h = \sum_iA_ip_i\dot J_i \le 0`.
+
+Measured (``benchmarks/bench_local_scheme.py``): the mechanics equals the complex-step gradient
+to 5e-15; growth rates of grid modes converge to the continuous ones at order 2.0 (2.01-2.03 on
+the finest refinement, L/32 to L/64); the rotation asymmetry of the mesh is O(h^2); the
+extended Newton matrix has at most 101 nonzeros per row (mean 36) on every grid. The nodal
+swelling does not see the Nyquist modes (at the homogeneous state) nor, on grids divisible by
+3, the two modes of period three along the mesh diagonal (at every state): with ``c = 0`` the
+Newton matrix is then singular.
 
 **Newton systems.** A BDF step (``c`` its coefficient; ``c = 0`` the consistent state) solves
 :math:`r_J = J_i(u) - b_i - c\,\mathrm{Darcy}_i = 0`,
