@@ -103,7 +103,7 @@ def newton_matrix(disc, w, b, c, *, gauge: bool = True) -> sp.csr_matrix:
 def newton_correction(disc, w, b, c) -> np.ndarray:
     """The Newton correction of ``disc.residual`` at ``w`` (shape ``(3, N1, N2)``) from a SuperLU
     factorisation of the gauged extended Newton matrix; ``numpy.linalg.LinAlgError`` if the
-    matrix is singular (smallest pivot below :data:`PIVOT_RATIO` of the largest)."""
+    matrix is singular (smallest pivot below :data:`~gelphase.twod.local.sparse.PIVOT_RATIO` of the largest)."""
     n1, n2 = disc.shape
     N = n1 * n2
     r = disc.residual(w, b, c)
