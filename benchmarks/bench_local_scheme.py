@@ -9,7 +9,9 @@ section 11.
 3. the sparse Newton matrix of the extended system: nonzeros per row by equation, assembly
    time, SuperLU factorisation time and fill (one core).
 
-Run: ``OMP_NUM_THREADS=1 PYTHONPATH=src python benchmarks/bench_local_scheme.py [--fine]``.
+Run: ``OMP_NUM_THREADS=1 PYTHONPATH=src python benchmarks/bench_local_scheme.py [--fine]``
+(about 30 s; ``--fine`` adds h = L/64 and the 64 x 64 matrix, about 3 minutes, most of it the
+SuperLU factorisations of the 64 x 64 matrix).
 """
 
 from __future__ import annotations
