@@ -21,7 +21,7 @@ ratio:
 If the run fails, it also prints the state at the failure: the triangle and nodal swellings
 and how much the two triangles of a cell differ.
 
-    OMP_NUM_THREADS=1 python benchmarks/bench_local_scheme_run.py [--n 16] [--t-end 300]
+    OMP_NUM_THREADS=1 python benchmarks/bench_local_scheme_run.py [--n 16] [--t-end 300] [--penalty 0]
 """
 
 from __future__ import annotations
@@ -119,10 +119,12 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=16)
     ap.add_argument("--t-end", type=float, default=300.0)
     ap.add_argument("--refresh", type=int, default=8)
+    ap.add_argument("--penalty", type=float, default=0.0,
+                    help="swelling_penalty beta of the scheme (the triangle-swelling mode)")
     args = ap.parse_args()
     n = args.n
     grid = ReferenceGrid(n * 0.5, n * 0.5, n, n, ell=PARAMS["ell"])
-    local = LocalDiscretisation2D(PARAMS, grid, "isotropic")
+    local = LocalDiscretisation2D(PARAMS, grid, "isotropic", swelling_penalty=args.penalty)
     problem = LocalAsKrylovProblem(local, args.refresh)
 
     def counting_gmres(*a, **k):

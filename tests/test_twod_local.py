@@ -24,10 +24,11 @@ BASES = ["isotropic", "confined"]
 H = COMPLEX_STEP
 
 
-def _disc(law, base, *, ell=1.3, eta=0.7, shape=(12, 10), L=(9.0, 7.0), chi=2.5, phi0=0.9):
+def _disc(law, base, *, ell=1.3, eta=0.7, shape=(12, 10), L=(9.0, 7.0), chi=2.5, phi0=0.9,
+          beta=0.0):
     params = dict(phi_mean=0.4, chi=chi, G=0.05, K=0.03, ell=ell, phi0=phi0, **law)
     grid = ReferenceGrid(L[0], L[1], shape[0], shape[1], ell=ell)
-    return LocalDiscretisation2D(params, grid, base, couple_modulus=eta)
+    return LocalDiscretisation2D(params, grid, base, couple_modulus=eta, swelling_penalty=beta)
 
 
 def _random_state(disc, seed=0, amp=0.05):
@@ -70,12 +71,12 @@ def test_p1_stiffness_is_the_five_point_laplacian_and_the_kernel_is_its_helmholt
 # ---------------------------------------------------------------------- 1. mechanics = gradient
 @pytest.mark.parametrize("law", LAWS, ids=["nh", "gent"])
 @pytest.mark.parametrize("base", BASES)
-@pytest.mark.parametrize("eta", [0.0, 0.7])
+@pytest.mark.parametrize("eta, beta", [(0.0, 0.0), (0.7, 0.0), (0.7, 2.0)])
 @pytest.mark.parametrize("ell", [0.0, 1.0])
-def test_mechanics_is_the_gradient_of_the_discrete_energy(law, base, eta, ell):
+def test_mechanics_is_the_gradient_of_the_discrete_energy(law, base, eta, beta, ell):
     r"""A_i r_u . v = d/de [Psi_h - sum_i A_i p_i J_i](u + e v) (complex step), every term of the
-    energy active."""
-    disc = _disc(law, base, eta=eta, ell=ell)
+    energy active (the swelling penalty with beta > 0)."""
+    disc = _disc(law, base, eta=eta, ell=ell, beta=beta)
     w, rng = _random_state(disc, seed=1)
     u1, u2, p = w
     v1, v2 = rng.standard_normal((2,) + disc.shape)
@@ -89,7 +90,9 @@ def test_mechanics_is_the_gradient_of_the_discrete_energy(law, base, eta, ell):
     G = disc.energy_gradient(u1, u2)
     assert disc.free_energy(z1, z2).imag / H == pytest.approx(np.sum(G[0] * v1 + G[1] * v2), rel=1e-12)
     terms = disc.energy_terms(u1, u2)
-    assert all(abs(x) > 0 for k, x in terms.items() if k != "rotation" or eta > 0)
+    off = {"rotation": eta == 0, "penalty": beta == 0}
+    assert all(abs(x) > 0 for k, x in terms.items() if not off.get(k, False))
+    assert all(x == 0 for k, x in terms.items() if off.get(k, False))
 
 
 # ---------------------------------------------------------------------- 2. exact discrete properties
@@ -156,13 +159,15 @@ MODES = [(1, 0), (0, 1), (2, 0), (1, 1), (2, -1), (1, -1)]
 
 @pytest.mark.parametrize("law", LAWS, ids=["nh", "gent"])
 @pytest.mark.parametrize("base", BASES)
-def test_discrete_growth_rates_converge_at_second_order(law, base):
+@pytest.mark.parametrize("beta", [0.0, 1.0])
+def test_discrete_growth_rates_converge_at_second_order(law, base, beta):
     """Growth rates of grid modes of the linearised semi-discrete DAE at fixed reference
     wavevectors (axes and oblique) on h = L/8, L/16, L/32 against the continuous dispersion
-    relation with the same couple modulus: observed order > 1.8 on both refinements."""
+    relation with the same couple modulus: observed order > 1.8 on both refinements, with and
+    without the swelling penalty (a consistent O(h^2) term)."""
     eta = 0.7
     L = (20.0, 16.0)
-    discs = [_disc(law, base, eta=eta, shape=(n, n), L=L) for n in (8, 16, 32)]
+    discs = [_disc(law, base, eta=eta, shape=(n, n), L=L, beta=beta) for n in (8, 16, 32)]
     exact, finest = [], []
     for mode in MODES:
         K1, K2 = mode_wavevector(discs[0], *mode)
@@ -171,7 +176,10 @@ def test_discrete_growth_rates_converge_at_second_order(law, base):
         orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
         assert np.all(orders > 1.8), (mode, errors, orders)
         finest.append(errors[-1])
-    assert max(finest) < 0.1 * max(np.abs(exact))  # h = L/32: measured up to 0.08
+    if beta == 0.0:
+        assert max(finest) < 0.1 * max(np.abs(exact))  # h = L/32: measured up to 0.08
+    else:  # second order, but with a large constant: up to 0.66 of the largest rate measured
+        assert 0.1 * max(np.abs(exact)) < max(finest) < 0.7 * max(np.abs(exact))
 
 
 def test_rotation_asymmetry_of_the_mesh_is_second_order():
@@ -362,3 +370,40 @@ def test_singular_newton_system_is_reported():
     with pytest.raises(np.linalg.LinAlgError, match=r"the Newton matrix is singular at c = 0.0.*use c > 0"):
         disc.newton_correction(np.zeros((3, 8, 8)), b, 0.0)
     assert np.all(np.isfinite(disc.newton_correction(np.zeros((3, 8, 8)), b, 0.5)))
+
+
+# ---------------------------------------------------------------------- the swelling penalty
+@pytest.mark.parametrize("base", BASES)
+def test_swelling_penalty_holds_the_alternating_triangle_mode(base):
+    """u1 = eps (-1)^i changes the triangle swellings, J_T = mu2 (mu1 - 2 eps (-1)^i / h1), but
+    not the nodal ones: the penalty is then exactly beta N h1 h2 * 2 eps^2 mu2^2 / h1^2."""
+    beta, eps = 2.0, 1e-3
+    disc = _disc(LAWS[0], base, beta=beta)
+    n1, n2 = disc.shape
+    h1, h2 = disc.grid.spacing
+    mu1, mu2 = disc.Fbar
+    u1 = eps * (-1.0) ** np.arange(n1)[:, None] * np.ones((n1, n2))
+    s = disc.fields(u1, 0 * u1)
+    np.testing.assert_allclose(s.Jn, mu1 * mu2, rtol=1e-14)
+    penalty = disc.energy_terms(u1, 0 * u1)["penalty"]
+    assert penalty == pytest.approx(beta * n1 * n2 * h1 * h2 * 2 * eps ** 2 * mu2 ** 2 / h1 ** 2, rel=1e-12)
+
+
+def test_swelling_penalty_is_second_order_for_smooth_fields():
+    """For a smooth displacement the triangle swellings differ from the vertex means of the nodal
+    ones by O(h) (a P1 gradient is the derivative at an edge midpoint, not at the centroid), so
+    the penalty is a consistent O(h^2) change of the energy: it falls like h^2 under refinement."""
+    values = []
+    for n in (8, 16, 32):
+        disc = _disc(LAWS[0], "isotropic", beta=1.0, shape=(n, n), L=(8.0, 8.0))
+        X1, X2 = disc.grid.coordinates()
+        u1 = 0.3 * np.sin(2 * np.pi * X1 / 8.0) * np.cos(2 * np.pi * X2 / 8.0)
+        u2 = 0.2 * np.cos(2 * np.pi * (X1 + X2) / 8.0)
+        values.append(disc.energy_terms(u1, u2)["penalty"])
+    orders = np.log2(np.array(values[:-1]) / np.array(values[1:]))
+    assert np.all(orders > 1.8), orders
+
+
+def test_swelling_penalty_must_be_a_number_at_least_zero():
+    with pytest.raises(ParameterError, match=r"swelling_penalty = -1\.0 is out of range: it must be a finite number >= 0"):
+        _disc(LAWS[0], "isotropic", beta=-1.0)

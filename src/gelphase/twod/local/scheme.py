@@ -148,10 +148,17 @@ class LocalDiscretisation2D:
         The mean deformation gradient of the cell.
     couple_modulus : float
         The couple-stress modulus ``eta >= 0`` of the network rotation gradient.
+    swelling_penalty : float
+        ``beta >= 0`` of the penalty :math:`\tfrac\beta2\sum_T|T|(J_T - \bar J_{n,T})^2` on the
+        deviation of each triangle's swelling from the vertex mean of the nodal swellings
+        (default 0: none). It holds the triangle-swelling mode that the nodal swelling does not
+        see (docs/model2d.md section 11). For smooth fields the deviation is O(h) (a P1 gradient
+        is the derivative at an edge midpoint, not at the centroid), so the penalty is a
+        consistent O(h^2) change of the energy, of the order of the scheme's own error.
     """
 
     def __init__(self, params: Parameters | Mapping[str, Any], grid: ReferenceGrid, base: str,
-                 *, couple_modulus: float = DEFAULT_COUPLE_MODULUS):
+                 *, couple_modulus: float = DEFAULT_COUPLE_MODULUS, swelling_penalty: float = 0.0):
         if not isinstance(grid, ReferenceGrid):
             raise ParameterError(f"grid = {grid!r} is not a ReferenceGrid")
         v = resolve_parameters(params, {}, base=base)
@@ -164,6 +171,15 @@ class LocalDiscretisation2D:
                 f"couple_modulus = {couple_modulus!r} is out of range: it must be a finite number >= 0"
             )
         self.couple_modulus = eta
+        try:
+            beta = float(swelling_penalty) if np.ndim(swelling_penalty) == 0 else np.nan
+        except (TypeError, ValueError):
+            beta = np.nan
+        if not (np.isfinite(beta) and beta >= 0.0):
+            raise ParameterError(
+                f"swelling_penalty = {swelling_penalty!r} is out of range: it must be a finite number >= 0"
+            )
+        self.swelling_penalty = beta
         for name, value in v.items():
             if np.ndim(value) != 0:
                 raise ParameterError(f"{name} = {value!r}: a 2D run takes one value per parameter")
@@ -257,7 +273,7 @@ class LocalDiscretisation2D:
         return (shift(theta, 1, 0) - theta) / m.h1, (shift(theta, 0, 1) - theta) / m.h2
 
     def energy_terms(self, u1: NDArray, u2: NDArray, s: LocalFields | None = None) -> dict[str, Any]:
-        """The four terms of :math:`\\Psi_h`: ``mixing``, ``gradient``, ``network``, ``rotation``."""
+        """The terms of :math:`\\Psi_h`: ``mixing``, ``gradient``, ``network``, ``rotation``, ``penalty``."""
         if s is None:
             s = self.fields(u1, u2)
         m = self.mesh
@@ -273,6 +289,10 @@ class LocalDiscretisation2D:
         if self.couple_modulus > 0.0:
             g1, g2 = self._sublattice_gradient(self._rotation(s)[0])
             out["rotation"] = 0.5 * self.couple_modulus * W * np.sum(g1 * g1 + g2 * g2)
+        out["penalty"] = 0.0 * A
+        if self.swelling_penalty > 0.0:
+            d = s.J - m.vertex_mean(s.Jn)
+            out["penalty"] = 0.5 * self.swelling_penalty * W * np.sum(d * d)
         return out
 
     def free_energy(self, u1: NDArray, u2: NDArray) -> Any:
@@ -314,7 +334,12 @@ class LocalDiscretisation2D:
         adj_Jn = A * osmotic - adj_phi * s.phi / s.Jn + mu
         if p is not None:
             adj_Jn = adj_Jn - A * p
+        if self.swelling_penalty > 0.0:
+            dev = self.swelling_penalty * W * (s.J - m.vertex_mean(s.Jn))
+            adj_Jn = adj_Jn - m.vertex_mean_adjoint(dev)
         adj_J = W * eJ + m.nodal_mean_adjoint(adj_Jn)
+        if self.swelling_penalty > 0.0:
+            adj_J = adj_J + dev
         # gradient term through the metric: d(|F r|^2 / 2J)/dF, r = (q2, -q1)
         r1, r2 = q2, -q1
         Fr1 = F11 * r1 + F12 * r2
