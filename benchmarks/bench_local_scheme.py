@@ -7,7 +7,8 @@ section 11.
    ``growth_rate_wavevector`` at fixed reference wavevectors on h = L/8, L/16, L/32 (and L/64
    with ``--fine``), the observed orders, and the 90-degree rotation asymmetry of the mesh;
 3. the sparse Newton matrix of the extended system: nonzeros per row by equation, assembly
-   time, SuperLU factorisation time and fill (one core).
+   time, SuperLU factorisation time and fill (one core);
+4. the growth-rate error at h = L/32 against the swelling penalty ``beta``.
 
 Run: ``OMP_NUM_THREADS=1 PYTHONPATH=src python benchmarks/bench_local_scheme.py [--fine]``
 (about 30 s; ``--fine`` adds h = L/64 and the 64 x 64 matrix, about 3 minutes, most of it the
@@ -31,10 +32,10 @@ LAWS = [{"rheology": "neo-hookean"}, {"rheology": "gent", "Jm": 20.0}]
 BASES = ["isotropic", "confined"]
 
 
-def disc(law, base, *, ell=1.3, eta=0.7, shape=(12, 10), L=(9.0, 7.0)):
+def disc(law, base, *, ell=1.3, eta=0.7, shape=(12, 10), L=(9.0, 7.0), beta=0.0):
     params = dict(phi_mean=0.4, chi=2.5, G=0.05, K=0.03, ell=ell, phi0=0.9, **law)
     return LocalDiscretisation2D(params, ReferenceGrid(L[0], L[1], shape[0], shape[1], ell=ell), base,
-                                 couple_modulus=eta)
+                                 couple_modulus=eta, swelling_penalty=beta)
 
 
 def params_of(d):
@@ -109,8 +110,29 @@ def sparse(fine: bool):
                   f"fill (nnz L + U) / nnz {(lu.L.nnz + lu.U.nnz) / M.nnz:.1f}")
 
 
+def penalty_accuracy():
+    """The largest growth-rate error of the modes of part 2 at h = L/32 (32 x 32 on the 20 x 16
+    cell), relative to the largest rate, against the swelling penalty beta (both laws and bases)."""
+    print("\n4. growth-rate error at h = L/32 against the swelling penalty beta")
+    modes = [(1, 0), (0, 1), (2, 0), (1, 1), (2, -1), (1, -1)]
+    for beta in (0.0, 0.03, 0.1, 0.3, 1.0):
+        worst = 0.0
+        for law in LAWS:
+            for base in BASES:
+                d = disc(law, base, shape=(32, 32), L=(20.0, 16.0), beta=beta)
+                exact, error = [], []
+                for mode in modes:
+                    K1, K2 = mode_wavevector(d, *mode)
+                    exact.append(float(st2.growth_rate_wavevector(K1, K2, params_of(d), base=base,
+                                                                  couple_modulus=0.7)))
+                    error.append(abs(growth_rate(d, *mode) - exact[-1]))
+                worst = max(worst, max(error) / max(np.abs(exact)))
+        print(f"  beta = {beta:<5g}: {worst:.3f} of the largest rate")
+
+
 if __name__ == "__main__":
     fine = "--fine" in sys.argv
     gradient_check()
     growth_rates(fine)
     sparse(fine)
+    penalty_accuracy()
