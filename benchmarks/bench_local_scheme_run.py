@@ -38,7 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_twod import PARAMS  # noqa: E402
 
 import gelphase.twod.integrator as integrator_module  # noqa: E402
-from gelphase.twod.discretisation import DIFFERENCE_STEP  # noqa: E402
+from gelphase.twod.discretisation import difference_product  # noqa: E402
 from gelphase.twod.grid import ReferenceGrid  # noqa: E402
 from gelphase.twod.integrator import KrylovNDF  # noqa: E402
 from gelphase.twod.krylov import gmres  # noqa: E402
@@ -87,13 +87,7 @@ class LocalAsKrylovProblem:
         return self.local.jvp(w, v, b, c)
 
     def jvp_difference(self, w, v, b, c, r0, weights, w_norm=None):
-        nv = float(np.sqrt(np.mean((weights * v) ** 2)))
-        if nv == 0.0:
-            return np.zeros_like(r0)
-        if w_norm is None:
-            w_norm = float(np.sqrt(np.mean((weights * w) ** 2)))
-        eps = DIFFERENCE_STEP * (1.0 + w_norm) / nv
-        return (self.local.residual(w + eps * v, b, c) - r0) / eps
+        return difference_product(lambda x: self.local.residual(x, b, c), w, v, r0, weights, w_norm)
 
     def adapt_preconditioner(self, s):
         pass

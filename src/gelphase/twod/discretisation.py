@@ -67,18 +67,33 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..model.laws import get_law
-from ..parameters import ParameterError, Parameters
+from ..parameters import Parameters
 from .grid import ReferenceGrid
-from .model import DEFAULT_COUPLE_MODULUS, principal_stretches, resolve_parameters
+from .model import DEFAULT_COUPLE_MODULUS, check_nonnegative, principal_stretches, single_run_values
 from .stability import _law_derivatives
 
-__all__ = ["DEFAULT_COUPLE_MODULUS", "Discretisation2D", "Fields"]
+__all__ = ["DEFAULT_COUPLE_MODULUS", "Discretisation2D", "Fields", "difference_product"]
 
 #: complex-step size of the Jacobian-vector products
 COMPLEX_STEP = 1e-30
 #: relative step of the difference-quotient Jacobian-vector products (square root of the
 #: machine epsilon)
 DIFFERENCE_STEP = float(np.sqrt(np.finfo(float).eps))
+
+
+def difference_product(residual, w: NDArray, v: NDArray, r0: NDArray, weights: NDArray,
+                       w_norm: float | None = None) -> NDArray:
+    r"""The one-sided difference quotient :math:`(r(w + \epsilon v) - r(w))/\epsilon` of a
+    residual function ``residual(w)`` with ``r0 = residual(w)``, :math:`\epsilon =
+    \sqrt{\varepsilon_\mathrm{mach}}(1 + \|Ww\|)/\|Wv\|` (root-mean-square norms with the
+    unknown ``weights``; ``w_norm``: ``|W w|`` if already known; Brown & Saad 1990)."""
+    nv = float(np.sqrt(np.mean((weights * v) ** 2)))
+    if nv == 0.0:
+        return np.zeros_like(r0)
+    if w_norm is None:
+        w_norm = float(np.sqrt(np.mean((weights * w) ** 2)))
+    eps = DIFFERENCE_STEP * (1.0 + w_norm) / nv
+    return (residual(w + eps * v) - r0) / eps
 
 
 @dataclass
@@ -128,24 +143,8 @@ class Discretisation2D:
 
     def __init__(self, params: Parameters | Mapping[str, Any], grid: ReferenceGrid, base: str,
                  *, couple_modulus: float = DEFAULT_COUPLE_MODULUS):
-        v = resolve_parameters(params, {}, base=base)
-        eta = float(couple_modulus) if np.ndim(couple_modulus) == 0 else np.nan
-        if not (np.isfinite(eta) and eta >= 0.0):
-            raise ParameterError(
-                f"couple_modulus = {couple_modulus!r} is out of range: it must be a finite number >= 0"
-            )
-        self.couple_modulus = eta
-        for name, value in v.items():
-            if np.ndim(value) != 0:
-                raise ParameterError(f"{name} = {value!r}: a 2D run takes one value per parameter")
-        self.values = {k: (x.item() if hasattr(x, "item") else x) for k, x in v.items()}
-        if not self.values["G"] > 0.0:
-            raise ParameterError(
-                f"G = {self.values['G']!r} is out of range for a 2D run: it must be > 0 (for G = 0 "
-                "the isochoric displacements are undetermined, docs/model2d.md section 3)"
-            )
-        if float(grid.ell) != float(self.values["ell"]):
-            raise ParameterError(f"grid ell = {grid.ell} differs from the parameters' ell = {self.values['ell']}")
+        self.couple_modulus = check_nonnegative("couple_modulus", couple_modulus)
+        self.values = single_run_values(params, base, grid.ell)
         self.grid = grid
         self.base = base
         self.law = get_law(str(self.values["rheology"]))
@@ -334,13 +333,7 @@ class Discretisation2D:
         corrections of a time step (GMRES tolerance 1e-4), not for the Fourier mode checks.
         ``w_norm``: the norm ``|W w|`` if already known (the same for every product of one
         Newton correction)."""
-        nv = float(np.sqrt(np.mean((weights * v) ** 2)))
-        if nv == 0.0:
-            return np.zeros_like(r0)
-        if w_norm is None:
-            w_norm = float(np.sqrt(np.mean((weights * w) ** 2)))
-        eps = DIFFERENCE_STEP * (1.0 + w_norm) / nv
-        return (self.residual(w + eps * v, b, c) - r0) / eps
+        return difference_product(lambda x: self.residual(x, b, c), w, v, r0, weights, w_norm)
 
     # ------------------------------------------------------------------ preconditioner
     def _mode_matrix(self, c: float) -> NDArray:

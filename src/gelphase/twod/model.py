@@ -35,7 +35,7 @@ from ..stability import merge_parameters
 
 __all__ = [
     "DEFAULT_COUPLE_MODULUS", "BASE_STATES", "DIRECTIONS", "check_base", "check_direction", "principal_stretches",
-    "mean_deformation", "resolve_parameters",
+    "mean_deformation", "resolve_parameters", "check_nonnegative", "single_run_values",
 ]
 
 #: default couple-stress modulus eta of the network rotation gradient (docs/model2d.md,
@@ -157,3 +157,33 @@ def resolve_parameters(
     for name in numeric_parameters():
         out.setdefault(name, np.asarray(np.nan))
     return out
+
+
+def check_nonnegative(name: str, value: Any) -> float:
+    """``value`` as a finite float ``>= 0`` (:class:`ParameterError` naming ``name`` otherwise)."""
+    try:
+        x = float(value) if np.ndim(value) == 0 else np.nan
+    except (TypeError, ValueError):
+        x = np.nan
+    if not (np.isfinite(x) and x >= 0.0):
+        raise ParameterError(f"{name} = {value!r} is out of range: it must be a finite number >= 0")
+    return x
+
+
+def single_run_values(params: Parameters | Mapping[str, Any] | None, base: str, ell: float) -> dict[str, Any]:
+    """The resolved parameters of one 2D run as Python scalars (:func:`resolve_parameters`),
+    checked for what a discretisation needs: one value per parameter, ``G > 0`` and the grid's
+    ``ell`` equal to the parameters' (:class:`ParameterError` otherwise)."""
+    v = resolve_parameters(params, {}, base=base)
+    for name, value in v.items():
+        if np.ndim(value) != 0:
+            raise ParameterError(f"{name} = {value!r}: a 2D run takes one value per parameter")
+    values = {k: (x.item() if hasattr(x, "item") else x) for k, x in v.items()}
+    if not values["G"] > 0.0:
+        raise ParameterError(
+            f"G = {values['G']!r} is out of range for a 2D run: it must be > 0 (for G = 0 "
+            "the isochoric displacements are undetermined, docs/model2d.md section 3)"
+        )
+    if float(ell) != float(values["ell"]):
+        raise ParameterError(f"grid ell = {ell} differs from the parameters' ell = {values['ell']}")
+    return values

@@ -88,7 +88,7 @@ from numpy.typing import NDArray
 from ...model.laws import get_law
 from ...parameters import ParameterError, Parameters
 from ..grid import ReferenceGrid
-from ..model import DEFAULT_COUPLE_MODULUS, principal_stretches, resolve_parameters
+from ..model import DEFAULT_COUPLE_MODULUS, check_nonnegative, principal_stretches, single_run_values
 from .mesh import TriangleMesh, shift
 
 __all__ = ["LocalDiscretisation2D", "LocalFields", "COMPLEX_STEP", "REACH", "N_EXTENDED", "EXTENDED_FIELDS"]
@@ -161,36 +161,9 @@ class LocalDiscretisation2D:
                  *, couple_modulus: float = DEFAULT_COUPLE_MODULUS, swelling_penalty: float = 0.0):
         if not isinstance(grid, ReferenceGrid):
             raise ParameterError(f"grid = {grid!r} is not a ReferenceGrid")
-        v = resolve_parameters(params, {}, base=base)
-        try:
-            eta = float(couple_modulus) if np.ndim(couple_modulus) == 0 else np.nan
-        except (TypeError, ValueError):
-            eta = np.nan
-        if not (np.isfinite(eta) and eta >= 0.0):
-            raise ParameterError(
-                f"couple_modulus = {couple_modulus!r} is out of range: it must be a finite number >= 0"
-            )
-        self.couple_modulus = eta
-        try:
-            beta = float(swelling_penalty) if np.ndim(swelling_penalty) == 0 else np.nan
-        except (TypeError, ValueError):
-            beta = np.nan
-        if not (np.isfinite(beta) and beta >= 0.0):
-            raise ParameterError(
-                f"swelling_penalty = {swelling_penalty!r} is out of range: it must be a finite number >= 0"
-            )
-        self.swelling_penalty = beta
-        for name, value in v.items():
-            if np.ndim(value) != 0:
-                raise ParameterError(f"{name} = {value!r}: a 2D run takes one value per parameter")
-        self.values = {k: (x.item() if hasattr(x, "item") else x) for k, x in v.items()}
-        if not self.values["G"] > 0.0:
-            raise ParameterError(
-                f"G = {self.values['G']!r} is out of range for a 2D run: it must be > 0 (for G = 0 "
-                "the isochoric displacements are undetermined, docs/model2d.md section 3)"
-            )
-        if float(grid.ell) != float(self.values["ell"]):
-            raise ParameterError(f"grid ell = {grid.ell} differs from the parameters' ell = {self.values['ell']}")
+        self.couple_modulus = check_nonnegative("couple_modulus", couple_modulus)
+        self.swelling_penalty = check_nonnegative("swelling_penalty", swelling_penalty)
+        self.values = single_run_values(params, base, grid.ell)
         self.grid = grid
         self.mesh = TriangleMesh(grid)
         self.base = base
