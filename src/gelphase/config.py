@@ -15,6 +15,7 @@ A run file has the tables ``[parameters]`` (the fields of :class:`~gelphase.Para
     dx = 0.5               # 2D: one spacing or [dx1, dx2]
     # base = "isotropic"   # 2D only: the mean deformation, "isotropic" or "confined"
     # couple_modulus = 1.0 # 2D only: network rotation-gradient modulus (docs/model2d.md s. 9)
+    # scheme = "spectral"  # 2D only: the discretisation, "spectral" or "local" (model2d.md s. 11)
 
     [time]
     t_end = 1e5
@@ -105,6 +106,10 @@ class GridConfig(_Strict):
     base: Any = Field(None, description="2D base state: 'isotropic' or 'confined'")
     couple_modulus: Any = Field(None, description="2D only: couple-stress modulus of the network "
                                 "rotation gradient (docs/model2d.md section 9; default 1)")
+    scheme: Any = Field(None, description="2D only: the discretisation, 'spectral' (default) or "
+                        "'local' (docs/model2d.md section 11)")
+    swelling_penalty: Any = Field(None, description="2D local scheme only: its swelling penalty "
+                                  "beta (default 0.1)")
 
     @field_validator("L", mode="before")
     @classmethod
@@ -126,6 +131,16 @@ class GridConfig(_Strict):
             )
         return v
 
+    @field_validator("scheme", mode="before")
+    @classmethod
+    def _scheme(cls, v: Any) -> Any:
+        if v is not None and v not in ("spectral", "local"):
+            raise _grid_error(
+                f"[grid] scheme = {v!r} is not a 2D discretisation: choose 'spectral' (the "
+                "default) or 'local'"
+            )
+        return v
+
     @model_validator(mode="after")
     def _dimensions(self) -> "GridConfig":
         if self.dims == 1:
@@ -139,11 +154,17 @@ class GridConfig(_Strict):
                     f"[grid] base = {self.base!r} is a setting of 2D runs: give L = [L1, L2], "
                     "or drop base for a 1D run"
                 )
-            if self.couple_modulus is not None:
-                raise _grid_error(
-                    f"[grid] couple_modulus = {self.couple_modulus!r} is a setting of 2D runs: "
-                    "give L = [L1, L2], or drop couple_modulus for a 1D run"
-                )
+            for name in ("couple_modulus", "scheme", "swelling_penalty"):
+                if getattr(self, name) is not None:
+                    raise _grid_error(
+                        f"[grid] {name} = {getattr(self, name)!r} is a setting of 2D runs: "
+                        f"give L = [L1, L2], or drop {name} for a 1D run"
+                    )
+        if self.swelling_penalty is not None and self.scheme != "local":
+            raise _grid_error(
+                f"[grid] swelling_penalty = {self.swelling_penalty!r} is a setting of the local "
+                "scheme: give scheme = 'local', or drop swelling_penalty"
+            )
         return self
 
     @property
@@ -302,8 +323,9 @@ class RunConfig(_Strict):
                 L=self.grid.L,
                 dx=self.grid.dx,
                 base=self.grid.base or "isotropic",
-                **({} if self.grid.couple_modulus is None
-                   else {"couple_modulus": self.grid.couple_modulus}),
+                **{name: getattr(self.grid, name)
+                   for name in ("couple_modulus", "scheme", "swelling_penalty")
+                   if getattr(self.grid, name) is not None},
                 t_end=t.t_end,
                 times=times,
                 seed=self.initial.seed,

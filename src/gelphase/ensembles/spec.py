@@ -438,8 +438,9 @@ class SweepSpec(_Strict):
                 L=list(self.grid.L),
                 dx=list(self.grid.dx) if isinstance(self.grid.dx, tuple) else self.grid.dx,
                 base=self.grid.base or "isotropic",
-                **({} if self.grid.couple_modulus is None
-                   else {"couple_modulus": self.grid.couple_modulus}),
+                **{name: getattr(self.grid, name)
+                   for name in ("couple_modulus", "scheme", "swelling_penalty")
+                   if getattr(self.grid, name) is not None},
                 times=times.tolist(),
                 noise=self.initial.noise,
                 solver=SOLVERS_2D[0],

@@ -141,6 +141,9 @@ class Discretisation2D:
         The mean deformation gradient of the cell.
     """
 
+    #: the name of this discretisation in run files and output attributes
+    scheme = "spectral"
+
     def __init__(self, params: Parameters | Mapping[str, Any], grid: ReferenceGrid, base: str,
                  *, couple_modulus: float = DEFAULT_COUPLE_MODULUS):
         self.couple_modulus = check_nonnegative("couple_modulus", couple_modulus)
@@ -173,6 +176,18 @@ class Discretisation2D:
     @property
     def shape(self) -> tuple[int, int]:
         return self.grid.shape
+
+    def representable(self, J: NDArray) -> NDArray:
+        """An initial swelling as this scheme holds it: unchanged (the consistent-state solve
+        projects out the blind modes, :meth:`project`)."""
+        return J
+
+    def checkpoint_state(self) -> dict[str, Any]:
+        """Nothing: the Fourier preconditioner is a function of the state and ``c`` alone."""
+        return {}
+
+    def restore_state(self, state: Mapping[str, Any]) -> None:
+        """Nothing to restore (:meth:`checkpoint_state`)."""
 
     def project(self, a: NDArray) -> NDArray:
         """:math:`Pa`: ``a`` without the Fourier modes no derivative sees (identity if none)."""

@@ -50,13 +50,19 @@ from ..parameters import ParameterError, Parameters
 from ..simulation import SimulationError
 from ..simulation import _attr_value as attr_value_1d
 from .discretisation import DEFAULT_COUPLE_MODULUS, Discretisation2D
+from .local.problem import DEFAULT_SWELLING_PENALTY, LocalProblem2D
 from .grid import MIN_POINTS, ReferenceGrid, grid_from_spacing
 from .integrator import SOLVERS_2D, ConsistencyError, KrylovNDF, initial_state
 from .model import check_base, resolve_parameters
 from .observers import ObservedState2D, ObserverSet2D, validate_observers_2d
 from .output import RunDirectory2D, assemble_2d
 
-__all__ = ["Simulation2D", "simulate", "initial_swelling", "SOLVERS_2D", "INITIAL_MEAN_RTOL"]
+__all__ = ["Simulation2D", "simulate", "initial_swelling", "SOLVERS_2D", "SCHEMES_2D",
+           "INITIAL_MEAN_RTOL"]
+
+#: the 2D discretisations: the pseudo-spectral scheme (docs/model2d.md section 10, the default)
+#: and the local P1 scheme with a sparse-LU preconditioner (section 11)
+SCHEMES_2D = ("spectral", "local")
 
 #: relative tolerance on the mean of phi0/phi of a given initial array
 INITIAL_MEAN_RTOL = 1e-3
@@ -127,9 +133,10 @@ def _check_spacing(dx: Any, L: tuple[float, float]) -> tuple[float, float] | flo
     return (out[0], out[1]) if _is_pair(dx) else out[0]
 
 
-def initial_swelling(disc: Discretisation2D, phi: NDArray) -> NDArray:
-    """``J = phi0 / phi`` shifted by a constant to the exact mean swelling ``J_mean``."""
-    J = disc.phi0 / np.asarray(phi, dtype=float)
+def initial_swelling(disc: Discretisation2D | LocalProblem2D, phi: NDArray) -> NDArray:
+    """``J = phi0 / phi`` as the scheme holds it (``disc.representable``), shifted by a constant
+    to the exact mean swelling ``J_mean``."""
+    J = disc.representable(disc.phi0 / np.asarray(phi, dtype=float))
     return J + (disc.J_mean - J.mean())
 
 
@@ -180,6 +187,17 @@ class Simulation2D:
         Couple-stress modulus of the network rotation gradient (``docs/model2d.md`` section 9;
         default 1). It regularises the mechanics at short wavelengths and leaves the 1D
         reduction and the neo-Hookean growth rates unchanged.
+    scheme : {"spectral", "local"}
+        The discretisation (:data:`SCHEMES_2D`): ``"spectral"`` (default) or ``"local"``, the P1
+        finite-element scheme whose GMRES is preconditioned by sparse LU factorisations of its own
+        Newton matrix (:class:`~gelphase.twod.local.problem.LocalProblem2D`; ``docs/model2d.md``
+        section 11). The local scheme needs few GMRES iterations in separated states, where the
+        spectral one needs many, but each factorisation costs seconds at 32 x 32 and a minute at
+        64 x 64 (SuperLU).
+    swelling_penalty : float, optional
+        ``beta`` of the local scheme (default
+        :data:`~gelphase.twod.local.problem.DEFAULT_SWELLING_PENALTY`); not a setting of the
+        spectral scheme.
     """
 
     def __init__(
@@ -203,6 +221,8 @@ class Simulation2D:
         progress: bool | None = None,
         observers: Sequence[Observer] | None = None,
         couple_modulus: float = DEFAULT_COUPLE_MODULUS,
+        scheme: str = "spectral",
+        swelling_penalty: float | None = None,
     ) -> None:
         if isinstance(params, Parameters):
             self._param_kind = "Parameters"
@@ -253,8 +273,23 @@ class Simulation2D:
         self.observers = validate_observers_2d(observers)
         values = resolve_parameters(params, {}, base=self.base)  # the 2D rules, named errors
         self.grid: ReferenceGrid = grid_from_spacing(self.L, self.dx, float(values["ell"]))
-        self.disc = Discretisation2D(params, self.grid, self.base, couple_modulus=couple_modulus)
+        if scheme not in SCHEMES_2D:
+            raise ParameterError(f"scheme = {scheme!r} is not a 2D discretisation: choose one of {SCHEMES_2D}")
+        self.scheme = scheme
+        self.disc: Discretisation2D | LocalProblem2D
+        if scheme == "local":
+            penalty = DEFAULT_SWELLING_PENALTY if swelling_penalty is None else swelling_penalty
+            self.disc = LocalProblem2D(params, self.grid, self.base, couple_modulus=couple_modulus,
+                                       swelling_penalty=penalty)
+        else:
+            if swelling_penalty is not None:
+                raise ParameterError(
+                    f"swelling_penalty = {swelling_penalty!r} is a setting of the local scheme: give "
+                    "scheme = 'local', or drop swelling_penalty"
+                )
+            self.disc = Discretisation2D(params, self.grid, self.base, couple_modulus=couple_modulus)
         self.couple_modulus = self.disc.couple_modulus
+        self.swelling_penalty = getattr(self.disc, "swelling_penalty", None)
         try:
             KrylovNDF(self.disc, 0.0, np.zeros(self.grid.shape + (4,)) + [self.disc.J_mean, 0, 0, 0],
                       **self._integrator_options())
@@ -326,6 +361,9 @@ class Simulation2D:
             "couple_modulus": self.couple_modulus,
             "version": __version__,
         }
+        if self.scheme != "spectral":
+            config["scheme"] = self.scheme
+            config["swelling_penalty"] = self.swelling_penalty
         if self.observers:
             config["observers"] = ObserverSet2D(self.observers).describe()
         return config
@@ -347,7 +385,9 @@ class Simulation2D:
             solver_options=config["solver_options"], output=output,
             checkpoint_interval=config["checkpoint_interval"], progress=progress,
             observers=observers,
-            couple_modulus=config.get("couple_modulus", DEFAULT_COUPLE_MODULUS), **extra,
+            couple_modulus=config.get("couple_modulus", DEFAULT_COUPLE_MODULUS),
+            scheme=config.get("scheme", "spectral"), swelling_penalty=config.get("swelling_penalty"),
+            **extra,
         )
 
     @classmethod
@@ -374,6 +414,7 @@ class Simulation2D:
             "base": self.base,
             "Fbar": np.asarray(self.disc.Fbar, dtype=float),
             "couple_modulus": self.couple_modulus,
+            "scheme": self.scheme,
             "J_mean": self.disc.J_mean,
             "L1": g.L1,
             "L2": g.L2,
@@ -391,6 +432,8 @@ class Simulation2D:
             "parameters": json.dumps(self.disc.values, sort_keys=True, default=_plain),
             "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         }
+        if self.swelling_penalty is not None:
+            attrs["swelling_penalty"] = float(self.swelling_penalty)
         attrs.update({k: _attr_value(v) for k, v in self.disc.values.items()})
         attrs.update({f"stats_{k}": v for k, v in stats.items()})
         return attrs
@@ -409,6 +452,8 @@ class Simulation2D:
         state: dict[str, Any] = {"next_index": np.int64(next_index), "integrator": np.str_(integ.name)}
         for key, value in integ.checkpoint_state().items():
             state[f"integrator_{key}"] = np.asarray(value)
+        for key, value in self.disc.checkpoint_state().items():
+            state[f"preconditioner_{key}"] = np.asarray(value)
         run.write_checkpoint(state)
 
     def _restore(self, checkpoint: Mapping[str, Any]) -> KrylovNDF:
@@ -419,6 +464,8 @@ class Simulation2D:
                 f"({'another gelphase version' if name is None else repr(name)}): start the run afresh"
             )
         state = {k[11:]: v for k, v in checkpoint.items() if k.startswith("integrator_")}
+        self.disc.restore_state({k[15:]: v for k, v in checkpoint.items()
+                                 if k.startswith("preconditioner_")})
         return KrylovNDF.restore(self.disc, state, **self._integrator_options())
 
     def _check_resumable(self, run: RunDirectory2D) -> None:

@@ -136,7 +136,7 @@ class LocalFields:
 
 
 class LocalDiscretisation2D:
-    """The local (P1) semi-discrete 2D model for one parameter set and base state.
+    r"""The local (P1) semi-discrete 2D model for one parameter set and base state.
 
     Parameters
     ----------

@@ -1,0 +1,250 @@
+r"""The local scheme as a time-integrable 2D discretisation (``simulate(..., scheme="local")``).
+
+:class:`LocalProblem2D` gives :class:`~gelphase.twod.local.scheme.LocalDiscretisation2D` the
+interface that the 2D integrator (:class:`~gelphase.twod.integrator.KrylovNDF`), the consistent
+state solves and the observers use: the state per node is ``(J_i, u1, u2, p)`` with the nodal
+swelling :math:`J_i` as the differential variable (``docs/model2d.md`` section 11).
+
+**Preconditioner.** GMRES is preconditioned by a sparse LU factorisation of the scheme's extended
+Newton matrix (:func:`~gelphase.twod.local.sparse.newton_matrix`, gauged), which is the exact
+inverse where it was factorised. A factorisation is kept and reused while the step coefficient
+``c`` stays within :data:`C_CHANGE` (relative) of the one it was made at and the previous GMRES
+solve needed at most ``refresh`` iterations; otherwise it is redone at the current Newton iterate.
+Equilibrium solves (``c = 0``: the initial state and the outputs) keep their own factorisation,
+made at the small shift :data:`EQUILIBRIUM_SHIFT` because at ``c = 0`` the pressure modes that the
+nodal swelling does not see are undetermined. Each factorisation is a deterministic function of the
+state, history and ``c`` it was made at; those are part of the run's checkpoint
+(:meth:`LocalProblem2D.checkpoint_state`), so a resumed run rebuilds the same factors and
+continues bit-identically.
+
+**Representable swelling.** On a grid divisible by 3 along both axes the nodal swelling has no
+component on the two period-3 modes along the mesh diagonal, for any displacement
+(section 11): :meth:`LocalProblem2D.project` removes them. An initial swelling is also cleared of
+the wavenumbers above half of Nyquist (:meth:`LocalProblem2D.representable`), where the nodal
+swelling is weakly seen or blind.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.sparse.linalg as spla
+from numpy.typing import NDArray
+
+from ...parameters import ParameterError, Parameters
+from ..discretisation import DEFAULT_COUPLE_MODULUS, difference_product
+from ..grid import ReferenceGrid
+from .scheme import N_EXTENDED, LocalDiscretisation2D, LocalFields
+from .sparse import GAUGE_ROWS
+
+__all__ = ["LocalProblem2D", "NodalFields", "DEFAULT_SWELLING_PENALTY", "DEFAULT_REFRESH",
+           "C_CHANGE", "EQUILIBRIUM_SHIFT", "INITIAL_BAND"]
+
+#: default swelling penalty of runs with the local scheme: the smallest of the measured values
+#: that runs the benchmark case through separation to t = 1e4 on 32 x 32 points (0.03 fails
+#: there at t = 209; benchmarks/RESULTS.md, "Local P1 scheme")
+DEFAULT_SWELLING_PENALTY = 0.1
+#: a GMRES solve that needed more iterations than this refreshes the factorisation
+DEFAULT_REFRESH = 8
+#: ... as does a step coefficient c that moved by more than this (relative)
+C_CHANGE = 0.3
+#: initial swelling fields keep the wavenumbers below this fraction of Nyquist on each axis
+INITIAL_BAND = 0.5
+#: the c at which the Newton matrix of the equilibrium solves (c = 0) is factorised
+EQUILIBRIUM_SHIFT = 1e-8
+
+
+@dataclass
+class NodalFields:
+    """What the integrator and the observers read: nodal swelling ``J`` and ``phi``; the
+    scheme's triangle and nodal fields in ``local``."""
+
+    J: NDArray
+    phi: NDArray
+    local: LocalFields
+
+
+@dataclass
+class _Factor:
+    """One reusable factorisation and where it was made."""
+
+    lu: Any = None
+    w: NDArray | None = None
+    b: NDArray | None = None
+    c: float = np.nan
+    last_iterations: int = 0
+    count: int = field(default=0, repr=False)
+
+    def state(self, prefix: str) -> dict[str, Any]:
+        if self.lu is None:
+            return {f"{prefix}_made": np.int64(0), f"{prefix}_last": np.int64(self.last_iterations)}
+        return {f"{prefix}_made": np.int64(1), f"{prefix}_w": self.w, f"{prefix}_b": self.b,
+                f"{prefix}_c": np.float64(self.c), f"{prefix}_last": np.int64(self.last_iterations)}
+
+
+class LocalProblem2D:
+    """The local P1 scheme with a sparse-LU preconditioner, as :class:`KrylovNDF` integrates it.
+
+    Parameters
+    ----------
+    params, grid, base, couple_modulus
+        As for :class:`~gelphase.twod.local.scheme.LocalDiscretisation2D`.
+    swelling_penalty : float
+        ``beta`` of the scheme (default :data:`DEFAULT_SWELLING_PENALTY`): it holds the
+        alternation of the triangle swellings under a fixed nodal mean, at an O(h^2) accuracy
+        cost (``docs/model2d.md`` section 11).
+    refresh : int
+        GMRES iterations above which the next solve refactorises.
+    """
+
+    scheme = "local"
+
+    def __init__(self, params: Parameters | Mapping[str, Any], grid: ReferenceGrid, base: str, *,
+                 couple_modulus: float = DEFAULT_COUPLE_MODULUS,
+                 swelling_penalty: float = DEFAULT_SWELLING_PENALTY,
+                 refresh: int = DEFAULT_REFRESH):
+        if isinstance(refresh, bool) or not isinstance(refresh, (int, np.integer)) or refresh < 1:
+            raise ParameterError(f"refresh = {refresh!r} is out of range: an integer >= 1")
+        self.local = LocalDiscretisation2D(params, grid, base, couple_modulus=couple_modulus,
+                                           swelling_penalty=swelling_penalty)
+        for name in ("grid", "values", "phi0", "chi", "phi_mean", "J_mean", "Fbar", "base",
+                     "couple_modulus", "swelling_penalty", "law", "a"):
+            setattr(self, name, getattr(self.local, name))
+        self.refresh = int(refresh)
+        n1, n2 = self.shape
+        self._diagonal_modes = n1 % 3 == 0 and n2 % 3 == 0
+        self._factors = {"step": _Factor(), "equilibrium": _Factor()}
+        self._current: str | None = None
+        self._w: NDArray | None = None
+        self._b: NDArray | None = None
+        self.factorisations = 0
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.grid.shape
+
+    # ------------------------------------------------------------------ fields
+    def fields(self, u1: NDArray, u2: NDArray) -> NodalFields:
+        s = self.local.fields(u1, u2)
+        return NodalFields(s.Jn, s.phi, s)
+
+    def admissible(self, s: NodalFields) -> bool:
+        return self.local.admissible(s.local)
+
+    def project(self, a: NDArray) -> NDArray:
+        """``a`` without the two period-3 diagonal modes (grids divisible by 3), which no nodal
+        swelling has; the identity on other grids."""
+        if not self._diagonal_modes:
+            return a
+        if np.iscomplexobj(a):
+            return self.project(a.real) + 1j * self.project(a.imag)
+        n1, n2 = self.shape
+        a_hat = np.fft.fft2(a, axes=(-2, -1))
+        a_hat[..., n1 // 3, n2 // 3] = 0.0
+        a_hat[..., (2 * n1) // 3, (2 * n2) // 3] = 0.0
+        return np.fft.ifft2(a_hat, axes=(-2, -1)).real
+
+    def representable(self, J: NDArray) -> NDArray:
+        """An initial swelling field band-limited to the wavenumbers below half of Nyquist on each
+        axis (:data:`INITIAL_BAND`; the mean is kept). Near the Nyquist lines and the period-3
+        diagonal modes the nodal swelling of a displacement is weakly seen or blind, and
+        noise there has no mechanical equilibrium at ``c = 0``; the unstable band of
+        ``dx <= 0.5`` lies far inside the kept modes."""
+        n1, n2 = self.shape
+        k1 = np.abs(np.fft.fftfreq(n1, 1.0 / n1))[:, None]
+        k2 = np.abs(np.fft.fftfreq(n2, 1.0 / n2))[None, :]
+        keep = (k1 < INITIAL_BAND * n1 / 2) & (k2 < INITIAL_BAND * n2 / 2)
+        J_hat = np.fft.fft2(np.asarray(J, dtype=float))
+        return np.fft.ifft2(np.where(keep, J_hat, 0.0)).real
+
+    # ------------------------------------------------------------------ equations
+    def darcy(self, u1: NDArray, u2: NDArray, p: NDArray) -> NDArray:
+        return self.local.darcy(u1, u2, p)
+
+    def free_energy(self, u1: NDArray, u2: NDArray) -> Any:
+        return self.local.free_energy(u1, u2)
+
+    def residual(self, w: NDArray, b: NDArray, c: float) -> NDArray:
+        """:meth:`LocalDiscretisation2D.residual`; also marks ``(w, b)`` as the current Newton
+        iterate (where a refreshed factorisation is made) and closes the count of the
+        preconditioner applications of the previous GMRES solve."""
+        self._finish_solve()
+        self._w, self._b = np.array(w, dtype=float), np.array(b, dtype=float)
+        return self.local.residual(w, b, c)
+
+    def jvp(self, w: NDArray, v: NDArray, b: NDArray, c: float) -> NDArray:
+        return self.local.jvp(w, v, b, c)
+
+    def jvp_difference(self, w: NDArray, v: NDArray, b: NDArray, c: float, r0: NDArray,
+                       weights: NDArray, w_norm: float | None = None) -> NDArray:
+        return difference_product(lambda x: self.local.residual(x, b, c), w, v, r0, weights, w_norm)
+
+    # ------------------------------------------------------------------ preconditioner
+    def adapt_preconditioner(self, s: NodalFields) -> None:
+        """Nothing to adapt: the factorisation is of the state's own Newton matrix."""
+
+    def _finish_solve(self) -> None:
+        if self._current is not None:
+            slot = self._factors[self._current]
+            if slot.count > 0:
+                slot.last_iterations, slot.count = slot.count, 0
+            self._current = None
+
+    def _factorise(self, slot: _Factor, w: NDArray, b: NDArray, c: float) -> None:
+        matrix = self.local.newton_matrix(w, b, c, gauge=True).tocsc()
+        try:
+            slot.lu = spla.splu(matrix)
+        except RuntimeError as err:  # SuperLU: "Factor is exactly singular"
+            raise np.linalg.LinAlgError(f"the local Newton matrix is singular at c = {c!r} ({err})") from err
+        slot.w, slot.b, slot.c = np.array(w, dtype=float), np.array(b, dtype=float), float(c)
+        slot.last_iterations = 0
+        self.factorisations += 1
+
+    def precondition(self, x: NDArray, c: float) -> NDArray:
+        """The sparse LU solve of the (reused) extended Newton matrix applied to ``x``."""
+        name = "equilibrium" if c == 0.0 else "step"
+        if self._current not in (None, name):
+            self._finish_solve()
+        self._current = name
+        slot = self._factors[name]
+        c_f = EQUILIBRIUM_SHIFT if c == 0.0 else float(c)
+        if (slot.lu is None or slot.last_iterations > self.refresh
+                or abs(c_f / slot.c - 1.0) > C_CHANGE):
+            if self._w is None:
+                raise RuntimeError("LocalProblem2D.precondition before any residual: no Newton iterate")
+            self._factorise(slot, self._w, self._b, c_f)
+        slot.count += 1
+        n1, n2 = self.shape
+        N = n1 * n2
+        rhs = np.zeros(N_EXTENDED * N)
+        rhs[:3 * N] = np.asarray(x, dtype=float).reshape(-1)
+        for e, _ in GAUGE_ROWS:
+            rhs[e * N] = 0.0
+        y = slot.lu.solve(rhs)[:3 * N].reshape(3, n1, n2)
+        return y - y.mean(axis=(1, 2), keepdims=True)
+
+    # ------------------------------------------------------------------ checkpoints
+    def checkpoint_state(self) -> dict[str, Any]:
+        """Where the current factorisations were made (arrays), for a bit-identical resume."""
+        self._finish_solve()
+        state: dict[str, Any] = {}
+        for name, slot in self._factors.items():
+            state.update(slot.state(name))
+        return state
+
+    def restore_state(self, state: Mapping[str, Any]) -> None:
+        """Rebuild the factorisations of :meth:`checkpoint_state` (the same factors)."""
+        for name, slot in self._factors.items():
+            if f"{name}_made" not in state:
+                raise ValueError(f"the checkpoint holds no local-scheme preconditioner state ({name})")
+            if int(state[f"{name}_made"]):
+                self._factorise(slot, np.asarray(state[f"{name}_w"]), np.asarray(state[f"{name}_b"]),
+                                float(state[f"{name}_c"]))
+            else:
+                slot.lu = None
+            slot.last_iterations = int(state[f"{name}_last"])
+            slot.count = 0
+        self._current = None

@@ -1,0 +1,158 @@
+"""Runs with the local 2D scheme (``simulate(..., scheme="local")``, docs/model2d.md section 11):
+the discrete conservation laws and energy descent along a run, the X1 <-> X2 symmetry of the mesh,
+bit-identical resume after SIGKILL, bad input, and the reduction to the 1D model (slow)."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from gelphase import Simulation
+from gelphase.config import load_run_config
+from gelphase.parameters import ParameterError
+from gelphase.twod import Simulation2D, simulate
+from gelphase.twod.grid import ReferenceGrid
+from gelphase.twod.local.problem import DEFAULT_SWELLING_PENALTY, LocalProblem2D
+from gelphase.twod.output import RunDirectory2D
+
+PARAMS = dict(phi_mean=0.4, chi=3.0, G=0.05, K=0.05, ell=2.0)
+CELL = dict(L=(4.0, 4.0), dx=0.5)
+
+
+@pytest.fixture(scope="module")
+def run():
+    """8 x 8 points from noise to t = 80: the mixture separates."""
+    return simulate(PARAMS, **CELL, t_end=80.0, seed=3, noise=1e-2, scheme="local", progress=False,
+                    rtol=1e-5, atol=1e-7)
+
+
+def test_local_run_records_its_scheme(run):
+    assert run.attrs["status"] == "complete"
+    assert run.attrs["scheme"] == "local"
+    assert run.attrs["swelling_penalty"] == DEFAULT_SWELLING_PENALTY
+
+
+def test_local_run_conserves_volume_and_network_mass_and_dissipates(run):
+    phi = run.phi.values
+    assert np.ptp(phi[-1]) > 0.05  # the run is no longer near the homogeneous state
+    V = run.solvent_volume.values
+    assert np.max(np.abs(V - V[0])) <= 1e-13 * abs(V[0])
+    M = run.network_mass.values
+    assert np.max(np.abs(M - M[0])) <= 1e-13 * M[0]
+    F = run.free_energy.values
+    assert F[-1] < F[0] - 1e-3
+    assert np.all(np.diff(F) <= 1e-12 * np.abs(F[:-1]))
+    assert np.max(run.mechanical_residual.values) < 1e-9
+
+
+def test_local_scheme_is_symmetric_under_exchange_of_the_axes():
+    """The mesh (diagonals from (i, j) to (i+1, j+1)) is mapped onto itself by X1 <-> X2: a run
+    from the transposed initial state on a square cell is the transposed run."""
+    rng = np.random.default_rng(11)
+    phi0 = 0.4 + 1e-2 * rng.standard_normal((8, 8))
+    phi0 = 1.0 / (1.0 / phi0 - np.mean(1.0 / phi0) + 1.0 / 0.4)  # the cell's mean swelling
+    kw = dict(**CELL, times=[0.0, 5.0, 20.0], scheme="local", progress=False, rtol=1e-6, atol=1e-8)
+    a = simulate(PARAMS, initial=phi0, **kw)
+    b = simulate(PARAMS, initial=phi0.T, **kw)
+    assert np.ptp(a.phi.values[-1]) > 2 * np.ptp(a.phi.values[0])  # the perturbation grew
+    np.testing.assert_allclose(b.phi.values, np.swapaxes(a.phi.values, 1, 2), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(b.free_energy.values, a.free_energy.values, rtol=1e-12)
+
+
+def test_local_scheme_bad_input():
+    with pytest.raises(ParameterError, match=r"scheme = 'fd' is not a 2D discretisation: choose one of \('spectral', 'local'\)"):
+        Simulation2D(PARAMS, **CELL, t_end=1.0, scheme="fd")
+    with pytest.raises(ParameterError, match=r"swelling_penalty = 0.1 is a setting of the local scheme"):
+        Simulation2D(PARAMS, **CELL, t_end=1.0, swelling_penalty=0.1)
+    with pytest.raises(ParameterError, match=r"swelling_penalty = -1 is out of range"):
+        Simulation2D(PARAMS, **CELL, t_end=1.0, scheme="local", swelling_penalty=-1)
+    with pytest.raises(ParameterError, match=r"refresh = 0 is out of range: an integer >= 1"):
+        LocalProblem2D(PARAMS, ReferenceGrid(4.0, 4.0, 8, 8, ell=2.0), "isotropic", refresh=0)
+
+
+def test_local_scheme_in_run_files(tmp_path):
+    def config(grid_lines):
+        path = tmp_path / "run.toml"
+        path.write_text(RUN_FILE.replace('scheme = "local"', grid_lines))
+        return load_run_config(path)
+
+    cfg = config('scheme = "local"\nswelling_penalty = 0.3')
+    kwargs = cfg.simulation_kwargs()
+    assert kwargs["scheme"] == "local" and kwargs["swelling_penalty"] == 0.3
+    with pytest.raises(ParameterError, match=r"\[grid\] scheme = 'fem' is not a 2D discretisation"):
+        config('scheme = "fem"')
+    with pytest.raises(ParameterError, match=r"\[grid\] swelling_penalty = 0.3 is a setting of the local scheme"):
+        config("swelling_penalty = 0.3")
+    path = tmp_path / "one.toml"
+    path.write_text(RUN_FILE.replace("L = [4.0, 4.0]", "L = 100.0"))
+    with pytest.raises(ParameterError, match=r"\[grid\] scheme = 'local' is a setting of 2D runs"):
+        load_run_config(path)
+
+
+# ---------------------------------------------------------------------- resume
+RUN_FILE = """
+[parameters]
+phi_mean = 0.4
+chi = 3.0
+G = 0.05
+K = 0.05
+ell = 2.0
+
+[grid]
+L = [4.0, 4.0]
+dx = 0.5
+scheme = "local"
+
+[time]
+t_end = 30.0
+per_decade = 20
+
+[initial]
+seed = 5
+
+[solver]
+checkpoint_interval = 0.0
+"""
+
+
+def _cli(*args):
+    return [sys.executable, "-m", "gelphase.cli", *args]
+
+
+def _load(path):
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        return ds.load()
+
+
+def test_local_run_resumes_bit_identically_after_sigkill(tmp_path):
+    run_file = tmp_path / "run.toml"
+    run_file.write_text(RUN_FILE)
+    full = tmp_path / "full.nc"
+    subprocess.run(_cli("simulate", str(run_file), "-o", str(full), "--quiet"), check=True)
+    ref = _load(full)
+    out = tmp_path / "killed.nc"
+    parts = RunDirectory2D(out).path
+    proc = subprocess.Popen(_cli("simulate", str(run_file), "-o", str(out), "--quiet"),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + 300
+    while time.time() < deadline:
+        if proc.poll() is not None:
+            pytest.fail(f"run ended before it could be killed: {proc.stderr.read().decode()}")
+        if (parts / "checkpoint.npz").exists() and len(list(parts.glob("row-*.npz"))) >= 12:
+            break
+        time.sleep(0.002)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    rows_before = len(list(parts.glob("row-*.npz")))
+    assert 0 < rows_before < ref.sizes["time"]
+    ds = Simulation.resume(out, progress=False)
+    assert ds.attrs["status"] == "complete" and ds.attrs["scheme"] == "local"
+    for name in ("phi", "x", "y", "p", "free_energy", "mechanical_residual", "step_size", "steps"):
+        np.testing.assert_array_equal(ds[name].values, ref[name].values, err_msg=name)
+    for key in ("stats_steps", "stats_newton_iterations", "stats_krylov_iterations"):
+        assert ds.attrs[key] == ref.attrs[key], key
