@@ -156,3 +156,38 @@ def test_local_run_resumes_bit_identically_after_sigkill(tmp_path):
         np.testing.assert_array_equal(ds[name].values, ref[name].values, err_msg=name)
     for key in ("stats_steps", "stats_newton_iterations", "stats_krylov_iterations"):
         assert ds.attrs[key] == ref.attrs[key], key
+
+
+# ---------------------------------------------------------------------- the 1D reduction
+@pytest.mark.slow
+def test_confined_x2_independent_local_run_converges_to_the_1d_model():
+    """docs/model2d.md section 4 for the local scheme: a confined run with X2-independent swelling
+    stays X2-independent and converges, at second order in h, to the 1D run (variational stress,
+    flux A) of the same profile mapped to the lab frame. The 1D reference is the lab-frame
+    finite-difference scheme at dx = 1/16, an independent discretisation."""
+    from test_twod_discretisation import _RED, _one_d_on_reference_grid, _reference_profile
+
+    from gelphase.twod.integrator import KrylovNDF, initial_state
+
+    T, L1 = 30.0, 10.0
+    J_bar = _RED["phi0"] / _RED["phi_mean"]
+    J_ref, _ = _reference_profile(J_bar, L1)
+    errors, changes = [], []
+    for n1 in (16, 32, 64):
+        grid = ReferenceGrid(L1, 4.0, n1, 8, ell=_RED["ell"])
+        disc = LocalProblem2D({**_RED, "stress": "variational"}, grid, "confined")
+        X1, _ = grid.coordinates()
+        integ = KrylovNDF(disc, 0.0, initial_state(disc, J_ref(X1)), rtol=1e-9, atol=1e-11)
+        z = integ.advance(T)
+        J2 = z[..., 0]
+        assert np.max(np.abs(J2 - J2[:, :1])) <= 1e-12 * J_bar  # stays X2-independent
+        assert np.max(np.abs(z[..., 2] - z[0, 0, 2])) <= 1e-10  # no shear: u2 uniform
+        reference = _one_d_on_reference_grid(0.0625, T, L1, grid.X)
+        errors.append(np.max(np.abs(reference - J2[:, 0])))
+        changes.append(np.max(np.abs(J2[:, 0] - J_ref(grid.X))) / np.ptp(J2))
+    assert min(changes) > 0.05  # the profile has evolved
+    assert errors[-1] < 1e-3 * J_bar
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    # measured: errors 6.1e-3, 1.06e-3, 2.35e-4 (h = 0.625, 0.3125, 0.156), orders 2.52, 2.17:
+    # second order, pre-asymptotic on the coarsest grid
+    assert 1.8 < orders[0] < 2.7 and 1.8 < orders[1] < 2.3, (errors, orders)
