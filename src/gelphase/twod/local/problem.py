@@ -86,7 +86,8 @@ class _Factor:
 
 
 class LocalProblem2D:
-    """The local P1 scheme with a sparse-LU preconditioner, as :class:`KrylovNDF` integrates it.
+    """The local P1 scheme with a sparse-LU preconditioner, as
+    :class:`~gelphase.twod.integrator.KrylovNDF` integrates it.
 
     Parameters
     ----------
