@@ -73,6 +73,30 @@ def test_local_scheme_bad_input():
         Simulation2D(PARAMS, **CELL, t_end=1.0, scheme="local", swelling_penalty=-1)
     with pytest.raises(ParameterError, match=r"refresh = 0 is out of range: an integer >= 1"):
         LocalProblem2D(PARAMS, ReferenceGrid(4.0, 4.0, 8, 8, ell=2.0), "isotropic", refresh=0)
+    with pytest.raises(ParameterError, match=r"linear_solver = 'mumps' is not a sparse LU of the local scheme: choose one of \('superlu', 'pardiso'\)"):
+        Simulation2D(PARAMS, **CELL, t_end=1.0, scheme="local", linear_solver="mumps")
+    with pytest.raises(ParameterError, match=r"linear_solver = 'superlu' is a setting of the local scheme"):
+        Simulation2D(PARAMS, **CELL, t_end=1.0, linear_solver="superlu")
+
+
+def test_pardiso_without_its_package_is_a_clear_error(monkeypatch):
+    monkeypatch.setitem(sys.modules, "pypardiso", None)  # import fails as if not installed
+    with pytest.raises(ParameterError, match=r"linear_solver = 'pardiso' needs the optional package pypardiso \(MKL PARDISO\): pip install 'gelphase\[pardiso\]'"):
+        Simulation2D(PARAMS, **CELL, t_end=1.0, scheme="local", linear_solver="pardiso")
+
+
+def test_pardiso_and_superlu_give_the_same_run():
+    """Both factorisations are exact inverses where they are made: the runs agree to the Newton
+    tolerance (not bit for bit), with the same steps."""
+    pytest.importorskip("pypardiso")
+    kw = dict(**CELL, times=[0.0, 10.0, 40.0], seed=2, noise=1e-2, scheme="local", progress=False,
+              rtol=1e-6, atol=1e-8)
+    a = simulate(PARAMS, linear_solver="superlu", **kw)
+    b = simulate(PARAMS, linear_solver="pardiso", **kw)
+    assert b.attrs["linear_solver"] == "pardiso"
+    assert np.ptp(a.phi.values[-1]) > 2 * np.ptp(a.phi.values[0])
+    np.testing.assert_allclose(b.phi.values, a.phi.values, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(b.free_energy.values, a.free_energy.values, rtol=1e-8)
 
 
 def test_local_scheme_in_run_files(tmp_path):
@@ -81,9 +105,12 @@ def test_local_scheme_in_run_files(tmp_path):
         path.write_text(RUN_FILE.replace('scheme = "local"', grid_lines))
         return load_run_config(path)
 
-    cfg = config('scheme = "local"\nswelling_penalty = 0.3')
+    cfg = config('scheme = "local"\nswelling_penalty = 0.3\nlinear_solver = "superlu"')
     kwargs = cfg.simulation_kwargs()
     assert kwargs["scheme"] == "local" and kwargs["swelling_penalty"] == 0.3
+    assert kwargs["linear_solver"] == "superlu"
+    with pytest.raises(ParameterError, match=r"\[grid\] linear_solver = 'superlu' is a setting of the local scheme"):
+        config('linear_solver = "superlu"')
     with pytest.raises(ParameterError, match=r"\[grid\] scheme = 'fem' is not a 2D discretisation"):
         config('scheme = "fem"')
     with pytest.raises(ParameterError, match=r"\[grid\] swelling_penalty = 0.3 is a setting of the local scheme"):

@@ -110,6 +110,8 @@ class GridConfig(_Strict):
                         "'local' (docs/model2d.md section 11)")
     swelling_penalty: Any = Field(None, description="2D local scheme only: its swelling penalty "
                                   "beta (default 0.1)")
+    linear_solver: Any = Field(None, description="2D local scheme only: its sparse LU, 'superlu' "
+                               "(default) or 'pardiso'")
 
     @field_validator("L", mode="before")
     @classmethod
@@ -154,17 +156,18 @@ class GridConfig(_Strict):
                     f"[grid] base = {self.base!r} is a setting of 2D runs: give L = [L1, L2], "
                     "or drop base for a 1D run"
                 )
-            for name in ("couple_modulus", "scheme", "swelling_penalty"):
+            for name in ("couple_modulus", "scheme", "swelling_penalty", "linear_solver"):
                 if getattr(self, name) is not None:
                     raise _grid_error(
                         f"[grid] {name} = {getattr(self, name)!r} is a setting of 2D runs: "
                         f"give L = [L1, L2], or drop {name} for a 1D run"
                     )
-        if self.swelling_penalty is not None and self.scheme != "local":
-            raise _grid_error(
-                f"[grid] swelling_penalty = {self.swelling_penalty!r} is a setting of the local "
-                "scheme: give scheme = 'local', or drop swelling_penalty"
-            )
+        for name in ("swelling_penalty", "linear_solver"):
+            if getattr(self, name) is not None and self.scheme != "local":
+                raise _grid_error(
+                    f"[grid] {name} = {getattr(self, name)!r} is a setting of the local scheme: "
+                    f"give scheme = 'local', or drop {name}"
+                )
         return self
 
     @property
@@ -324,7 +327,7 @@ class RunConfig(_Strict):
                 dx=self.grid.dx,
                 base=self.grid.base or "isotropic",
                 **{name: getattr(self.grid, name)
-                   for name in ("couple_modulus", "scheme", "swelling_penalty")
+                   for name in ("couple_modulus", "scheme", "swelling_penalty", "linear_solver")
                    if getattr(self.grid, name) is not None},
                 t_end=t.t_end,
                 times=times,

@@ -141,7 +141,7 @@ def _read_run(path: Path, n_times: int, fields: bool) -> _RunData:
 
 
 #: attributes of the first 2D run that describe every run of the sweep (the cell and its grid)
-_CELL_ATTRS = ("base", "couple_modulus", "scheme", "swelling_penalty", "L1", "L2", "N1", "N2", "dx1", "dx2")
+_CELL_ATTRS = ("base", "couple_modulus", "scheme", "swelling_penalty", "linear_solver", "L1", "L2", "N1", "N2", "dx1", "dx2")
 #: attributes of :func:`gelphase.twod.analysis.analyse` that record how the fields were analysed
 _ANALYSIS_ATTRS = ("threshold", "phase", "connectivity", "domain_depth", "stripe_anisotropy",
                    "droplet_fill")

@@ -439,7 +439,7 @@ class SweepSpec(_Strict):
                 dx=list(self.grid.dx) if isinstance(self.grid.dx, tuple) else self.grid.dx,
                 base=self.grid.base or "isotropic",
                 **{name: getattr(self.grid, name)
-                   for name in ("couple_modulus", "scheme", "swelling_penalty")
+                   for name in ("couple_modulus", "scheme", "swelling_penalty", "linear_solver")
                    if getattr(self.grid, name) is not None},
                 times=times.tolist(),
                 noise=self.initial.noise,

@@ -198,6 +198,9 @@ class Simulation2D:
         ``beta`` of the local scheme (default
         :data:`~gelphase.twod.local.problem.DEFAULT_SWELLING_PENALTY`); not a setting of the
         spectral scheme.
+    linear_solver : {"superlu", "pardiso"}, optional
+        The sparse LU of the local scheme (default ``"superlu"``; ``"pardiso"`` needs the optional
+        package pypardiso); not a setting of the spectral scheme.
     """
 
     def __init__(
@@ -223,6 +226,7 @@ class Simulation2D:
         couple_modulus: float = DEFAULT_COUPLE_MODULUS,
         scheme: str = "spectral",
         swelling_penalty: float | None = None,
+        linear_solver: str | None = None,
     ) -> None:
         if isinstance(params, Parameters):
             self._param_kind = "Parameters"
@@ -280,16 +284,19 @@ class Simulation2D:
         if scheme == "local":
             penalty = DEFAULT_SWELLING_PENALTY if swelling_penalty is None else swelling_penalty
             self.disc = LocalProblem2D(params, self.grid, self.base, couple_modulus=couple_modulus,
-                                       swelling_penalty=penalty)
+                                       swelling_penalty=penalty,
+                                       linear_solver="superlu" if linear_solver is None else linear_solver)
         else:
-            if swelling_penalty is not None:
-                raise ParameterError(
-                    f"swelling_penalty = {swelling_penalty!r} is a setting of the local scheme: give "
-                    "scheme = 'local', or drop swelling_penalty"
-                )
+            for name, value in (("swelling_penalty", swelling_penalty), ("linear_solver", linear_solver)):
+                if value is not None:
+                    raise ParameterError(
+                        f"{name} = {value!r} is a setting of the local scheme: give "
+                        f"scheme = 'local', or drop {name}"
+                    )
             self.disc = Discretisation2D(params, self.grid, self.base, couple_modulus=couple_modulus)
         self.couple_modulus = self.disc.couple_modulus
         self.swelling_penalty = getattr(self.disc, "swelling_penalty", None)
+        self.linear_solver = getattr(self.disc, "linear_solver", None)
         try:
             KrylovNDF(self.disc, 0.0, np.zeros(self.grid.shape + (4,)) + [self.disc.J_mean, 0, 0, 0],
                       **self._integrator_options())
@@ -364,6 +371,7 @@ class Simulation2D:
         if self.scheme != "spectral":
             config["scheme"] = self.scheme
             config["swelling_penalty"] = self.swelling_penalty
+            config["linear_solver"] = self.linear_solver
         if self.observers:
             config["observers"] = ObserverSet2D(self.observers).describe()
         return config
@@ -387,6 +395,7 @@ class Simulation2D:
             observers=observers,
             couple_modulus=config.get("couple_modulus", DEFAULT_COUPLE_MODULUS),
             scheme=config.get("scheme", "spectral"), swelling_penalty=config.get("swelling_penalty"),
+            linear_solver=config.get("linear_solver"),
             **extra,
         )
 
@@ -434,6 +443,7 @@ class Simulation2D:
         }
         if self.swelling_penalty is not None:
             attrs["swelling_penalty"] = float(self.swelling_penalty)
+            attrs["linear_solver"] = str(self.linear_solver)
         attrs.update({k: _attr_value(v) for k, v in self.disc.values.items()})
         attrs.update({f"stats_{k}": v for k, v in stats.items()})
         return attrs

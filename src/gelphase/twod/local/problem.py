@@ -40,9 +40,12 @@ from ..grid import ReferenceGrid
 from .scheme import N_EXTENDED, LocalDiscretisation2D, LocalFields
 from .sparse import GAUGE_ROWS
 
-__all__ = ["LocalProblem2D", "NodalFields", "DEFAULT_SWELLING_PENALTY", "DEFAULT_REFRESH",
+__all__ = ["LocalProblem2D", "NodalFields", "LINEAR_SOLVERS", "DEFAULT_SWELLING_PENALTY", "DEFAULT_REFRESH",
            "C_CHANGE", "EQUILIBRIUM_SHIFT", "INITIAL_BAND"]
 
+#: sparse LU factorisations of the Newton matrix: SuperLU (scipy, COLAMD ordering; the default)
+#: and MKL PARDISO (nested dissection; the optional package pypardiso, ``gelphase[pardiso]``)
+LINEAR_SOLVERS = ("superlu", "pardiso")
 #: default swelling penalty of runs with the local scheme: the smallest of the measured values
 #: that runs the benchmark case through separation to t = 1e4 on 32 x 32 points (0.03 fails
 #: there at t = 209; benchmarks/RESULTS.md, "Local P1 scheme")
@@ -55,6 +58,60 @@ C_CHANGE = 0.3
 INITIAL_BAND = 0.5
 #: the c at which the Newton matrix of the equilibrium solves (c = 0) is factorised
 EQUILIBRIUM_SHIFT = 1e-8
+
+
+class _SuperLU:
+    """SuperLU (COLAMD) factors of a sparse matrix."""
+
+    def __init__(self, matrix: Any):
+        try:
+            self._lu = spla.splu(matrix.tocsc())
+        except RuntimeError as err:  # SuperLU: "Factor is exactly singular"
+            raise np.linalg.LinAlgError(str(err)) from err
+
+    def solve(self, rhs: NDArray) -> NDArray:
+        return self._lu.solve(rhs)
+
+    def close(self) -> None:
+        self._lu = None
+
+
+class _Pardiso:
+    """MKL PARDISO factors of a sparse matrix (real unsymmetric, nested-dissection ordering)."""
+
+    def __init__(self, matrix: Any):
+        import pypardiso
+
+        self._matrix = matrix.tocsr()
+        self._solver = pypardiso.PyPardisoSolver(mtype=11)
+        self._solver.factorize(self._matrix)
+
+    def solve(self, rhs: NDArray) -> NDArray:
+        return np.asarray(self._solver.solve(self._matrix, rhs), dtype=float)
+
+    def close(self) -> None:
+        self._solver.free_memory(everything=True)
+
+
+_FACTORISATIONS = {"superlu": _SuperLU, "pardiso": _Pardiso}
+
+
+def check_linear_solver(linear_solver: Any) -> str:
+    """``linear_solver`` if it is one of :data:`LINEAR_SOLVERS` and available, else ParameterError."""
+    if not isinstance(linear_solver, str) or linear_solver not in LINEAR_SOLVERS:
+        raise ParameterError(
+            f"linear_solver = {linear_solver!r} is not a sparse LU of the local scheme: choose one "
+            f"of {LINEAR_SOLVERS}"
+        )
+    if linear_solver == "pardiso":
+        try:
+            import pypardiso  # noqa: F401
+        except ImportError:
+            raise ParameterError(
+                "linear_solver = 'pardiso' needs the optional package pypardiso (MKL PARDISO): "
+                "pip install 'gelphase[pardiso]', or use linear_solver = 'superlu'"
+            ) from None
+    return linear_solver
 
 
 @dataclass
@@ -99,6 +156,10 @@ class LocalProblem2D:
         cost (``docs/model2d.md`` section 11).
     refresh : int
         GMRES iterations above which the next solve refactorises.
+    linear_solver : {"superlu", "pardiso"}
+        The sparse LU (:data:`LINEAR_SOLVERS`). PARDISO factorises the 64 x 64 Newton matrix in
+        3 s where SuperLU takes about 50 s (``benchmarks/RESULTS.md``); the two give the same run
+        to the Newton tolerance, not bit for bit.
     """
 
     scheme = "local"
@@ -106,7 +167,7 @@ class LocalProblem2D:
     def __init__(self, params: Parameters | Mapping[str, Any], grid: ReferenceGrid, base: str, *,
                  couple_modulus: float = DEFAULT_COUPLE_MODULUS,
                  swelling_penalty: float = DEFAULT_SWELLING_PENALTY,
-                 refresh: int = DEFAULT_REFRESH):
+                 refresh: int = DEFAULT_REFRESH, linear_solver: str = "superlu"):
         if isinstance(refresh, bool) or not isinstance(refresh, (int, np.integer)) or refresh < 1:
             raise ParameterError(f"refresh = {refresh!r} is out of range: an integer >= 1")
         self.local = LocalDiscretisation2D(params, grid, base, couple_modulus=couple_modulus,
@@ -115,6 +176,7 @@ class LocalProblem2D:
                      "couple_modulus", "swelling_penalty", "law", "a"):
             setattr(self, name, getattr(self.local, name))
         self.refresh = int(refresh)
+        self.linear_solver = check_linear_solver(linear_solver)
         n1, n2 = self.shape
         self._diagonal_modes = n1 % 3 == 0 and n2 % 3 == 0
         self._factors = {"step": _Factor(), "equilibrium": _Factor()}
@@ -195,10 +257,13 @@ class LocalProblem2D:
             self._current = None
 
     def _factorise(self, slot: _Factor, w: NDArray, b: NDArray, c: float) -> None:
-        matrix = self.local.newton_matrix(w, b, c, gauge=True).tocsc()
+        matrix = self.local.newton_matrix(w, b, c, gauge=True)
+        if slot.lu is not None:
+            slot.lu.close()
+            slot.lu = None
         try:
-            slot.lu = spla.splu(matrix)
-        except RuntimeError as err:  # SuperLU: "Factor is exactly singular"
+            slot.lu = _FACTORISATIONS[self.linear_solver](matrix)
+        except np.linalg.LinAlgError as err:
             raise np.linalg.LinAlgError(f"the local Newton matrix is singular at c = {c!r} ({err})") from err
         slot.w, slot.b, slot.c = np.array(w, dtype=float), np.array(b, dtype=float), float(c)
         slot.last_iterations = 0
