@@ -1,4 +1,4 @@
-"""Sparse LU factorisations of the local 2D scheme: SuperLU against MKL PARDISO, in one process.
+"""Sparse Newton matrices of the local 2D scheme: assembly, and SuperLU against MKL PARDISO.
 
 Part 1 (``--parts 1``): the gauged extended Newton matrix of the local scheme
 (:class:`gelphase.twod.local.problem.LocalProblem2D`, benchmark case: phi_mean 0.4, chi 3,
@@ -11,10 +11,15 @@ Part 2 (``--parts 2``): the same run from noise (seed 0, noise 1e-3, rtol 1e-5) 
 factorisation, side by side: steps, Newton, GMRES iterations per Newton, wall time and the
 largest difference of phi at the end.
 
+Part 3 (``--parts 3``): the coloured assembly with the per-field reach
+(:data:`gelphase.twod.local.scheme.FIELD_REACH`: 3 for the displacement, 1 for the other fields)
+against one reach of 3 for every field, best of 3 in one process: times and the largest
+difference of the two matrices.
+
     OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 python benchmarks/bench_local_solvers.py [--sizes 16 32 48 64]
         [--parts 1 2] [--run-size 32] [--t-end 300]
 
-Needs the optional package pypardiso (``pip install 'gelphase[pardiso]'``).
+Parts 1 and 2 need the optional package pypardiso (``pip install 'gelphase[pardiso]'``).
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ import time
 
 import numpy as np
 
+import gelphase.twod.local.sparse as sparse
 from gelphase.twod import simulate
 from gelphase.twod.grid import ReferenceGrid
 from gelphase.twod.local.problem import _FACTORISATIONS, LocalProblem2D
@@ -80,6 +86,34 @@ def part2(n: int, t_end: float) -> None:
           f"max |phi difference| at t = {t_end:g}: {diff:.1e}")
 
 
+def _random_state(problem, n):
+    rng = np.random.default_rng(0)
+    w = np.stack([0.05 * rng.standard_normal((n, n)), 0.05 * rng.standard_normal((n, n)),
+                  0.1 * rng.standard_normal((n, n))])
+    return w, problem.local.fields(w[0], w[1]).Jn
+
+
+def part3(sizes) -> None:
+    print("part 3: assembly with the per-field reach against one reach for every field (best of 3)")
+    per_field = sparse.FIELD_REACH
+    for n in sizes:
+        problem = LocalProblem2D(PARAMS, ReferenceGrid(0.5 * n, 0.5 * n, n, n, ell=PARAMS["ell"]),
+                                 "isotropic")
+        w, b = _random_state(problem, n)
+        best, mats = {}, {}
+        for _ in range(3):
+            for name, reach in (("per-field", per_field), ("uniform", (max(per_field),) * len(per_field))):
+                sparse.FIELD_REACH = reach
+                t0 = time.perf_counter()
+                mats[name] = problem.local.newton_matrix(w, b, 1.0)
+                best[name] = min(best.get(name, np.inf), time.perf_counter() - t0)
+        sparse.FIELD_REACH = per_field
+        diff = abs(mats["per-field"] - mats["uniform"]).max()
+        print(f"   {n} x {n}: per-field {best['per-field']:.2f} s, uniform {best['uniform']:.2f} s, "
+              f"ratio {best['uniform'] / best['per-field']:.2f}, largest difference {diff:.1e}",
+              flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[16, 32, 48, 64])
@@ -91,6 +125,8 @@ def main() -> None:
         part1(args.sizes)
     if 2 in args.parts:
         part2(args.run_size, args.t_end)
+    if 3 in args.parts:
+        part3(args.sizes)
 
 
 if __name__ == "__main__":

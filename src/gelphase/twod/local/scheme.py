@@ -91,7 +91,8 @@ from ..grid import ReferenceGrid
 from ..model import DEFAULT_COUPLE_MODULUS, check_nonnegative, principal_stretches, single_run_values
 from .mesh import TriangleMesh, shift
 
-__all__ = ["LocalDiscretisation2D", "LocalFields", "COMPLEX_STEP", "REACH", "N_EXTENDED", "EXTENDED_FIELDS"]
+__all__ = ["LocalDiscretisation2D", "LocalFields", "COMPLEX_STEP", "REACH", "FIELD_REACH", "N_EXTENDED",
+           "EXTENDED_FIELDS"]
 
 #: complex-step size of the derivatives
 COMPLEX_STEP = 1e-30
@@ -101,6 +102,13 @@ REACH = 3
 #: the unknowns per node of the extended system, in order
 EXTENDED_FIELDS = ("u1", "u2", "p", "ut1", "ut2", "zeta", "lam1", "lam2", "mu")
 N_EXTENDED = len(EXTENDED_FIELDS)
+#: per unknown of the extended system: the largest distance (grid steps along either axis) from
+#: its node to the nodes of the equations it enters. The displacement enters the mechanics up to
+#: :data:`REACH` steps away (through the nodal swelling, the triangle fields and their adjoints);
+#: the pressure (Darcy, the multiplier term) and the auxiliary fields (their Helmholtz equations
+#: and the triangle fields of the nodes they sit on) one step. Checked against the dense
+#: Jacobian in tests/test_twod_local.py.
+FIELD_REACH = (REACH, REACH, 1, 1, 1, 1, 1, 1, 1)
 
 
 @dataclass

@@ -1,14 +1,16 @@
 r"""The sparse Newton matrix of the local 2D scheme, assembled by coloured complex-step derivatives.
 
-Every equation of the extended system
-(:meth:`~gelphase.twod.local.scheme.LocalDiscretisation2D.extended_residual`) at a
-node depends only on unknowns at nodes at most :data:`~gelphase.twod.local.scheme.REACH` grid
-steps away along each axis (periodic distance). Unknowns of one field at nodes more than
-``2 REACH`` steps apart therefore never enter the same equation: one complex-step derivative of
-the residual along the sum of their unit vectors gives all their columns at once. The nodes of
-one field are coloured by ``(i mod s1, j mod s2)`` with periods ``s_a > 2 REACH`` chosen so that the
-periodic wrap keeps equal colours that far apart (:func:`colour_period`); the matrix takes
-``9 s1 s2`` residual evaluations, independently of the grid size once ``N_a >= s_a``.
+An unknown of field ``f`` of the extended system
+(:meth:`~gelphase.twod.local.scheme.LocalDiscretisation2D.extended_residual`) enters only the
+equations at nodes at most ``r_f`` grid steps away along each axis (periodic distance;
+:data:`~gelphase.twod.local.scheme.FIELD_REACH`: 3 for the displacement, 1 for the pressure and
+the auxiliary fields). Unknowns of one field at nodes more than ``2 r_f`` steps apart therefore
+never enter the same equation: one complex-step derivative of the residual along the sum of their
+unit vectors gives all their columns at once. The nodes of field ``f`` are coloured by
+``(i mod s1, j mod s2)`` with periods ``s_a > 2 r_f`` chosen so that the periodic wrap keeps equal
+colours that far apart (:func:`colour_period`); the matrix takes ``sum_f s1_f s2_f`` residual
+evaluations (240 on grids with ``N_a`` divisible by 8 and 4, against 576 with the largest reach
+for every field), independently of the grid size.
 
 Gauge: constant ``u1``, ``u2`` (a translation, together with ``ut``) and constant ``p`` are null
 directions, and correspondingly the equations ``r_u1``, ``r_u2`` (translation invariance) and
@@ -24,7 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from .scheme import COMPLEX_STEP, N_EXTENDED, REACH
+from .scheme import COMPLEX_STEP, FIELD_REACH, N_EXTENDED, REACH
 
 __all__ = ["colour_period", "newton_matrix", "newton_correction", "GAUGE_ROWS", "PIVOT_RATIO"]
 
@@ -62,19 +64,20 @@ def newton_matrix(disc, w, b, c, *, gauge: bool = True) -> sp.csr_matrix:
     b = np.asarray(b, dtype=complex)
     n1, n2 = disc.shape
     N = n1 * n2
-    s1, s2 = colour_period(n1), colour_period(n2)
     h = COMPLEX_STEP
     rows, cols, vals = [], [], []
     node = np.arange(N).reshape(n1, n2)
-    for c1 in range(s1):
-        own1 = _owner(n1, s1, c1, REACH)
-        for c2 in range(s2):
-            own2 = _owner(n2, s2, c2, REACH)
-            seen = (own1[:, None] >= 0) & (own2[None, :] >= 0)
-            col_node = np.where(seen, own1[:, None] * n2 + own2[None, :], -1)
-            probe = np.zeros((n1, n2))
-            probe[c1::s1, c2::s2] = 1.0
-            for f in range(N_EXTENDED):
+    for f in range(N_EXTENDED):
+        reach = FIELD_REACH[f]
+        s1, s2 = colour_period(n1, reach), colour_period(n2, reach)
+        for c1 in range(s1):
+            own1 = _owner(n1, s1, c1, reach)
+            for c2 in range(s2):
+                own2 = _owner(n2, s2, c2, reach)
+                seen = (own1[:, None] >= 0) & (own2[None, :] >= 0)
+                col_node = np.where(seen, own1[:, None] * n2 + own2[None, :], -1)
+                probe = np.zeros((n1, n2))
+                probe[c1::s1, c2::s2] = 1.0
                 V = np.zeros((N_EXTENDED, n1, n2))
                 V[f] = probe
                 D = disc.extended_residual(W0 + (1j * h) * V, b, c).imag / h
