@@ -13,7 +13,7 @@ The script prints, at every output time (10 per decade):
 - the wall time so far.
 
     OMP_NUM_THREADS=1 python benchmarks/bench_local_scheme_run.py [--n 32] [--t-end 1e6]
-        [--penalty 0.1] [--ell 2] [--G 0.05] [--seed 0]
+        [--penalty 0.1] [--ell 2] [--G 0.05] [--seed 0] [--linear-solver superlu|pardiso]
 """
 
 from __future__ import annotations
@@ -40,7 +40,8 @@ def report(ds) -> None:
     a = ds.attrs
     print(f"status {a['status']}: {a['stats_steps']} steps, {a['stats_newton_iterations']} Newton, "
           f"{a['stats_krylov_iterations'] / max(a['stats_newton_iterations'], 1):.1f} GMRES per "
-          f"Newton, wall {a['stats_wall_time']:.0f} s (* = free energy rises)")
+          f"Newton, {a['stats_factorizations']} factorisations, wall {a['stats_wall_time']:.0f} s "
+          "(* = free energy rises)")
 
 
 def main() -> None:
@@ -51,11 +52,13 @@ def main() -> None:
     ap.add_argument("--ell", type=float, default=2.0)
     ap.add_argument("--G", type=float, default=0.05, help="G = K")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--linear-solver", default="superlu", help="superlu or pardiso")
     args = ap.parse_args()
     params = dict(phi_mean=0.4, chi=3.0, G=args.G, K=args.G, ell=args.ell)
     try:
         ds = simulate(params, L=(0.5 * args.n, 0.5 * args.n), dx=0.5, t_end=args.t_end,
                       seed=args.seed, scheme="local", swelling_penalty=args.penalty,
+                      linear_solver=args.linear_solver,
                       rtol=1e-5, atol=1e-7, progress=False)
     except SimulationError as exc:
         print(f"failed: {exc}")

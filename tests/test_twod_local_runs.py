@@ -181,8 +181,10 @@ def test_local_run_resumes_bit_identically_after_sigkill(tmp_path):
     assert ds.attrs["status"] == "complete" and ds.attrs["scheme"] == "local"
     for name in ("phi", "x", "y", "p", "free_energy", "mechanical_residual", "step_size", "steps"):
         np.testing.assert_array_equal(ds[name].values, ref[name].values, err_msg=name)
-    for key in ("stats_steps", "stats_newton_iterations", "stats_krylov_iterations"):
+    for key in ("stats_steps", "stats_newton_iterations", "stats_krylov_iterations",
+                "stats_factorizations"):
         assert ds.attrs[key] == ref.attrs[key], key
+    assert ref.attrs["stats_factorizations"] > 2
 
 
 # ---------------------------------------------------------------------- the 1D reduction

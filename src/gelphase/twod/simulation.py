@@ -570,6 +570,7 @@ class Simulation2D:
                              observer=exc.observer) from cause
         finally:
             observers.finish()
+        integ.stats.factorizations = getattr(self.disc, "factorisations", 0)
         path = self._assemble(run, "complete", integ.stats.as_dict(), observers)
         run.remove()
         ds = open_run(path)

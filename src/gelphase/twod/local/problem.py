@@ -296,7 +296,7 @@ class LocalProblem2D:
     def checkpoint_state(self) -> dict[str, Any]:
         """Where the current factorisations were made (arrays), for a bit-identical resume."""
         self._finish_solve()
-        state: dict[str, Any] = {}
+        state: dict[str, Any] = {"factorisations": np.int64(self.factorisations)}
         for name, slot in self._factors.items():
             state.update(slot.state(name))
         return state
@@ -314,3 +314,4 @@ class LocalProblem2D:
             slot.last_iterations = int(state[f"{name}_last"])
             slot.count = 0
         self._current = None
+        self.factorisations = int(state["factorisations"])
