@@ -168,6 +168,8 @@ class Simulation2D:
     initial : array of shape (N1, N2), optional
         Initial phi on the reference grid (replaces seed/noise): values in (0, 1), the mean of
         ``phi0/phi`` within :data:`INITIAL_MEAN_RTOL` (relative) of ``phi0/phi_mean``.
+        With ``scheme="local"`` its swelling is band-limited first
+        (:meth:`~gelphase.twod.local.problem.LocalProblem2D.representable`).
     rtol, atol : float
         Tolerances of the local error test (on ``J``).
     solver : str
