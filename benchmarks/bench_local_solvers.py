@@ -16,6 +16,10 @@ Part 3 (``--parts 3``): the coloured assembly with the per-field reach
 against one reach of 3 for every field, best of 3 in one process: times and the largest
 difference of the two matrices.
 
+Part 4 (``--parts 4``): the benchmark case on ``--run-size`` points to ``--t-end`` with SuperLU,
+refactorising after a change of c alone from the assembled matrix (``REUSE_ASSEMBLY``, the default)
+and with a new assembly at the current iterate: counts, wall time, largest difference of phi.
+
     OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 python benchmarks/bench_local_solvers.py [--sizes 16 32 48 64]
         [--parts 1 2] [--run-size 32] [--t-end 300]
 
@@ -32,6 +36,7 @@ import numpy as np
 import gelphase.twod.local.sparse as sparse
 from gelphase.twod import simulate
 from gelphase.twod.grid import ReferenceGrid
+import gelphase.twod.local.problem as problem_module
 from gelphase.twod.local.problem import _FACTORISATIONS, LocalProblem2D
 
 PARAMS = dict(phi_mean=0.4, chi=3.0, G=0.05, K=0.05, ell=2.0)
@@ -114,6 +119,26 @@ def part3(sizes) -> None:
               flush=True)
 
 
+def part4(n: int, t_end: float) -> None:
+    print(f"part 4: the benchmark case on {n} x {n} to t = {t_end:g}, reusing the assembly after a "
+          "change of c or not")
+    runs = {}
+    for reuse in (True, False):
+        problem_module.REUSE_ASSEMBLY = reuse
+        t0 = time.perf_counter()
+        ds = simulate(PARAMS, L=(0.5 * n, 0.5 * n), dx=0.5, t_end=t_end, seed=0, scheme="local",
+                      rtol=1e-5, atol=1e-7, progress=False)
+        runs[reuse] = (ds, time.perf_counter() - t0)
+        a = ds.attrs
+        print(f"   reuse {str(reuse):5s}: {a['stats_steps']} steps, {a['stats_newton_iterations']} Newton, "
+              f"{a['stats_krylov_iterations'] / a['stats_newton_iterations']:.1f} GMRES per Newton, "
+              f"{a['stats_factorizations']} factorisations, wall {runs[reuse][1]:.0f} s", flush=True)
+    problem_module.REUSE_ASSEMBLY = True
+    diff = np.max(np.abs(runs[True][0].phi.values[-1] - runs[False][0].phi.values[-1]))
+    print(f"   wall time without / with reuse: {runs[False][1] / runs[True][1]:.2f}x; "
+          f"max |phi difference| at t = {t_end:g}: {diff:.1e}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[16, 32, 48, 64])
@@ -127,6 +152,8 @@ def main() -> None:
         part2(args.run_size, args.t_end)
     if 3 in args.parts:
         part3(args.sizes)
+    if 4 in args.parts:
+        part4(args.run_size, args.t_end)
 
 
 if __name__ == "__main__":

@@ -407,3 +407,19 @@ def test_swelling_penalty_is_second_order_for_smooth_fields():
 def test_swelling_penalty_must_be_a_number_at_least_zero():
     with pytest.raises(ParameterError, match=r"swelling_penalty = -1\.0 is out of range: it must be a finite number >= 0"):
         _disc(LAWS[0], "isotropic", beta=-1.0)
+
+
+def test_darcy_matrix_is_the_coefficient_of_c():
+    """The residual is affine in c: the Newton matrix at c' is the one at c plus (c' - c) times
+    darcy_matrix, entry by entry (gauged and not), on a grid with several probes per colour."""
+    from gelphase.twod.local.sparse import darcy_matrix
+
+    disc = _disc(LAWS[1], "confined", ell=1.3, eta=0.7, shape=(16, 14), L=(12.0, 9.0))
+    w, _ = _random_state(disc, seed=4)
+    b = disc.fields(w[0], w[1]).Jn
+    for gauge in (True, False):
+        M1 = disc.newton_matrix(w, b, 0.3, gauge=gauge)
+        M2 = disc.newton_matrix(w, b, 2.5, gauge=gauge)
+        D = darcy_matrix(disc, w, gauge=gauge)
+        assert abs(D).max() > 0.1 * abs(M2 - M1).max() / 2.2
+        assert abs(M1 + 2.2 * D - M2).max() <= 1e-12 * abs(M2).max()

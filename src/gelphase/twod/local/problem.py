@@ -9,7 +9,12 @@ swelling :math:`J_i` as the differential variable (``docs/model2d.md`` section 1
 Newton matrix (:func:`~gelphase.twod.local.sparse.newton_matrix`, gauged), which is the exact
 inverse where it was factorised. A factorisation is kept and reused while the step coefficient
 ``c`` stays within :data:`C_CHANGE` (relative) of the one it was made at and the previous GMRES
-solve needed at most ``refresh`` iterations; otherwise it is redone at the current Newton iterate.
+solve needed at most ``refresh`` iterations. After a solve that needed more, the matrix is
+assembled again at the current Newton iterate. When only ``c`` has moved, the assembled matrix is
+refactorised at the new ``c``: the residual is affine in ``c``, so the matrix at ``c'`` is the
+assembly plus ``(c' - c)`` times the derivative of the Darcy term
+(:func:`~gelphase.twod.local.sparse.darcy_matrix`, cheap), and no new assembly is needed
+(:data:`REUSE_ASSEMBLY`).
 Equilibrium solves (``c = 0``: the initial state and the outputs) keep their own factorisation,
 made at the small shift :data:`EQUILIBRIUM_SHIFT` because at ``c = 0`` the pressure modes that the
 nodal swelling does not see are undetermined. Each factorisation is a deterministic function of the
@@ -38,10 +43,10 @@ from ...parameters import ParameterError, Parameters
 from ..discretisation import DEFAULT_COUPLE_MODULUS, difference_product
 from ..grid import ReferenceGrid
 from .scheme import N_EXTENDED, LocalDiscretisation2D, LocalFields
-from .sparse import GAUGE_ROWS
+from .sparse import GAUGE_ROWS, darcy_matrix
 
 __all__ = ["LocalProblem2D", "NodalFields", "LINEAR_SOLVERS", "DEFAULT_SWELLING_PENALTY", "DEFAULT_REFRESH",
-           "C_CHANGE", "EQUILIBRIUM_SHIFT", "INITIAL_BAND"]
+           "C_CHANGE", "EQUILIBRIUM_SHIFT", "INITIAL_BAND", "REUSE_ASSEMBLY"]
 
 #: sparse LU factorisations of the Newton matrix: SuperLU (scipy, COLAMD ordering; the default)
 #: and MKL PARDISO (nested dissection; the optional package pypardiso, ``gelphase[pardiso]``)
@@ -54,6 +59,9 @@ DEFAULT_SWELLING_PENALTY = 0.1
 DEFAULT_REFRESH = 8
 #: ... as does a step coefficient c that moved by more than this (relative)
 C_CHANGE = 0.3
+#: a change of c alone refactorises the assembled matrix at the new c (the residual is affine in
+#: c) instead of assembling it again at the current iterate; False: assemble again (measurement)
+REUSE_ASSEMBLY = True
 #: initial swelling fields keep the wavenumbers below this fraction of Nyquist on each axis
 INITIAL_BAND = 0.5
 #: the c at which the Newton matrix of the equilibrium solves (c = 0) is factorised
@@ -126,12 +134,17 @@ class NodalFields:
 
 @dataclass
 class _Factor:
-    """One reusable factorisation and where it was made."""
+    """One reusable factorisation: the Newton matrix assembled at ``(w, b, c_assembled)``, its
+    coefficient of ``c`` (:func:`~gelphase.twod.local.sparse.darcy_matrix`), and the ``c`` of the
+    current factors."""
 
     lu: Any = None
     w: NDArray | None = None
     b: NDArray | None = None
     c: float = np.nan
+    c_assembled: float = np.nan
+    matrix: Any = field(default=None, repr=False)
+    c_matrix: Any = field(default=None, repr=False)
     last_iterations: int = 0
     count: int = field(default=0, repr=False)
 
@@ -139,7 +152,8 @@ class _Factor:
         if self.lu is None:
             return {f"{prefix}_made": np.int64(0), f"{prefix}_last": np.int64(self.last_iterations)}
         return {f"{prefix}_made": np.int64(1), f"{prefix}_w": self.w, f"{prefix}_b": self.b,
-                f"{prefix}_c": np.float64(self.c), f"{prefix}_last": np.int64(self.last_iterations)}
+                f"{prefix}_c": np.float64(self.c), f"{prefix}_ca": np.float64(self.c_assembled),
+                f"{prefix}_last": np.int64(self.last_iterations)}
 
 
 class LocalProblem2D:
@@ -256,8 +270,15 @@ class LocalProblem2D:
                 slot.last_iterations, slot.count = slot.count, 0
             self._current = None
 
-    def _factorise(self, slot: _Factor, w: NDArray, b: NDArray, c: float) -> None:
-        matrix = self.local.newton_matrix(w, b, c, gauge=True)
+    def _assemble(self, slot: _Factor, w: NDArray, b: NDArray, c: float) -> None:
+        slot.matrix = self.local.newton_matrix(w, b, c, gauge=True)
+        slot.c_matrix = darcy_matrix(self.local, w, gauge=True)
+        slot.w, slot.b, slot.c_assembled = np.array(w, dtype=float), np.array(b, dtype=float), float(c)
+
+    def _factorise(self, slot: _Factor, c: float) -> None:
+        """Factorise the slot's matrix at ``c``: its assembly plus ``(c - c_assembled)`` times its
+        coefficient of ``c`` (the residual is affine in ``c``)."""
+        matrix = slot.matrix + (c - slot.c_assembled) * slot.c_matrix
         if slot.lu is not None:
             slot.lu.close()
             slot.lu = None
@@ -265,7 +286,7 @@ class LocalProblem2D:
             slot.lu = _FACTORISATIONS[self.linear_solver](matrix)
         except np.linalg.LinAlgError as err:
             raise np.linalg.LinAlgError(f"the local Newton matrix is singular at c = {c!r} ({err})") from err
-        slot.w, slot.b, slot.c = np.array(w, dtype=float), np.array(b, dtype=float), float(c)
+        slot.c = float(c)
         slot.last_iterations = 0
         self.factorisations += 1
 
@@ -277,11 +298,17 @@ class LocalProblem2D:
         self._current = name
         slot = self._factors[name]
         c_f = EQUILIBRIUM_SHIFT if c == 0.0 else float(c)
-        if (slot.lu is None or slot.last_iterations > self.refresh
-                or abs(c_f / slot.c - 1.0) > C_CHANGE):
+        if slot.lu is None or slot.last_iterations > self.refresh:
             if self._w is None:
                 raise RuntimeError("LocalProblem2D.precondition before any residual: no Newton iterate")
-            self._factorise(slot, self._w, self._b, c_f)
+            self._assemble(slot, self._w, self._b, c_f)
+            self._factorise(slot, c_f)
+        elif abs(c_f / slot.c - 1.0) > C_CHANGE:
+            if REUSE_ASSEMBLY:
+                self._factorise(slot, c_f)
+            else:
+                self._assemble(slot, self._w, self._b, c_f)
+                self._factorise(slot, c_f)
         slot.count += 1
         n1, n2 = self.shape
         N = n1 * n2
@@ -307,10 +334,13 @@ class LocalProblem2D:
             if f"{name}_made" not in state:
                 raise ValueError(f"the checkpoint holds no local-scheme preconditioner state ({name})")
             if int(state[f"{name}_made"]):
-                self._factorise(slot, np.asarray(state[f"{name}_w"]), np.asarray(state[f"{name}_b"]),
-                                float(state[f"{name}_c"]))
+                self._assemble(slot, np.asarray(state[f"{name}_w"]), np.asarray(state[f"{name}_b"]),
+                               float(state[f"{name}_ca"]))
+                self._factorise(slot, float(state[f"{name}_c"]))
             else:
-                slot.lu = None
+                if slot.lu is not None:
+                    slot.lu.close()
+                slot.lu = slot.matrix = slot.c_matrix = None
             slot.last_iterations = int(state[f"{name}_last"])
             slot.count = 0
         self._current = None

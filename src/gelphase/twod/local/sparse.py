@@ -28,13 +28,17 @@ from scipy.sparse.linalg import splu
 
 from .scheme import COMPLEX_STEP, FIELD_REACH, N_EXTENDED, REACH
 
-__all__ = ["colour_period", "newton_matrix", "newton_correction", "GAUGE_ROWS", "PIVOT_RATIO"]
+__all__ = ["colour_period", "newton_matrix", "darcy_matrix", "newton_correction", "GAUGE_ROWS",
+           "PIVOT_RATIO", "DARCY_REACH"]
 
 #: (equation, unknown) pinned at node 0 in the gauged matrix: r_J -> p, r_u1 -> u1, r_u2 -> u2
 GAUGE_ROWS = ((0, 2), (1, 0), (2, 1))
 #: a factorisation whose smallest pivot is below this fraction of its largest is reported as
 #: singular (regular Newton matrices of the tests have ratios above 1e-3; singular ones 1e-16)
 PIVOT_RATIO = 1e-12
+#: the Darcy term at a node depends on the displacement and pressure of its neighbours only
+#: (the triangles around it)
+DARCY_REACH = 1
 
 
 def colour_period(n: int, reach: int = REACH) -> int:
@@ -99,6 +103,42 @@ def newton_matrix(disc, w, b, c, *, gauge: bool = True) -> sp.csr_matrix:
         cols = np.concatenate((cols, [f * N for _, f in GAUGE_ROWS]))
         vals = np.concatenate((vals, np.ones(len(GAUGE_ROWS))))
     M = sp.coo_matrix((vals, (rows, cols)), shape=(N_EXTENDED * N, N_EXTENDED * N)).tocsr()
+    M.sum_duplicates()
+    return M
+
+
+def darcy_matrix(disc, w, *, gauge: bool = True) -> sp.csr_matrix:
+    r"""The coefficient of ``c`` in the Newton matrix of the extended system at ``w``: minus the
+    derivative of the Darcy term with respect to ``u1, u2, p`` in the rows of ``r_J`` (CSR, size
+    ``9 N``; with ``gauge`` the gauge row of ``r_J`` is zero). The residual is affine in ``c``
+    (:math:`r_J = J_i - b - c\,\mathrm{Darcy}`), so the matrix at another ``c'`` is
+    ``newton_matrix(w, b, c) + (c' - c) darcy_matrix(w)``. Coloured complex-step derivatives of the
+    Darcy term alone, reach :data:`DARCY_REACH`."""
+    w = np.asarray(w, dtype=float)
+    n1, n2 = disc.shape
+    N = n1 * n2
+    h = COMPLEX_STEP
+    s1, s2 = colour_period(n1, DARCY_REACH), colour_period(n2, DARCY_REACH)
+    node = np.arange(N).reshape(n1, n2)
+    rows, cols, vals = [], [], []
+    for f in range(3):
+        for c1 in range(s1):
+            own1 = _owner(n1, s1, c1, DARCY_REACH)
+            for c2 in range(s2):
+                own2 = _owner(n2, s2, c2, DARCY_REACH)
+                seen = (own1[:, None] >= 0) & (own2[None, :] >= 0)
+                col_node = np.where(seen, own1[:, None] * n2 + own2[None, :], -1)
+                Z = w.astype(complex)
+                Z[f, c1::s1, c2::s2] += 1j * h
+                D = -disc.darcy(Z[0], Z[1], Z[2]).imag / h
+                nz = seen & (D != 0.0)
+                if gauge:
+                    nz[0, 0] = False
+                rows.append(node[nz])
+                cols.append(f * N + col_node[nz])
+                vals.append(D[nz])
+    M = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(N_EXTENDED * N, N_EXTENDED * N)).tocsr()
     M.sum_duplicates()
     return M
 
