@@ -8,12 +8,14 @@ The script prints, at every output time (10 per decade):
 
 - steps, Newton corrections and GMRES iterations per correction;
 - the range of phi and the free energy, flagged if it rises by more than round-off;
-- the numbers of solvent-rich and network-rich domains (periodic labelling, twod.analysis)
-  and the morphology (twod.analysis.classify);
+- the numbers of solvent-rich and network-rich domains (periodic labelling, twod.analysis),
+  the morphology (twod.analysis.classify) and the lab-frame length of the structure-factor peak
+  (twod.analysis.peak_wavelength);
 - the wall time so far.
 
     OMP_NUM_THREADS=1 python benchmarks/bench_local_scheme_run.py [--n 32] [--t-end 1e6]
         [--penalty 0.1] [--ell 2] [--G 0.05] [--seed 0] [--linear-solver superlu|pardiso]
+        [--output run.nc]
 """
 
 from __future__ import annotations
@@ -24,19 +26,22 @@ import numpy as np
 
 from gelphase.simulation import SimulationError
 from gelphase.twod import simulate
-from gelphase.twod.analysis import classify, domain_count
+from gelphase.twod.analysis import classify, domain_count, peak_wavelength
 
 
 def report(ds) -> None:
     phi = ds.phi.values
     F = ds.free_energy.values
     dx = (float(ds.attrs["dx1"]), float(ds.attrs["dx2"]))
-    print(f"{'t':>10} {'steps':>6} {'phi':>13} {'F':>14} {'solvent':>7} {'network':>7}  morphology")
+    stretches = np.asarray(ds.attrs["Fbar"], dtype=float).ravel()
+    print(f"{'t':>10} {'steps':>6} {'phi':>13} {'F':>14} {'solvent':>7} {'network':>7} "
+          f"{'length':>7}  morphology")
     for k, t in enumerate(ds.time.values):
         rises = k > 0 and F[k] > F[k - 1] + 1e-12 * abs(F[k - 1])
         print(f"{t:10.3g} {int(ds.steps.values[k]):6d} {phi[k].min():6.3f}-{phi[k].max():.3f} "
               f"{F[k]:14.8f}{'*' if rises else ' '} {domain_count(phi[k]):7d} "
-              f"{domain_count(phi[k], phase='network'):7d}  {classify(phi[k], dx).kind}")
+              f"{domain_count(phi[k], phase='network'):7d} {peak_wavelength(phi[k], dx, stretches):7.2f}  "
+              f"{classify(phi[k], dx).kind}")
     a = ds.attrs
     print(f"status {a['status']}: {a['stats_steps']} steps, {a['stats_newton_iterations']} Newton, "
           f"{a['stats_krylov_iterations'] / max(a['stats_newton_iterations'], 1):.1f} GMRES per "
@@ -53,12 +58,13 @@ def main() -> None:
     ap.add_argument("--G", type=float, default=0.05, help="G = K")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--linear-solver", default="superlu", help="superlu or pardiso")
+    ap.add_argument("--output", default=None, help="netCDF file to keep the run in")
     args = ap.parse_args()
     params = dict(phi_mean=0.4, chi=3.0, G=args.G, K=args.G, ell=args.ell)
     try:
         ds = simulate(params, L=(0.5 * args.n, 0.5 * args.n), dx=0.5, t_end=args.t_end,
                       seed=args.seed, scheme="local", swelling_penalty=args.penalty,
-                      linear_solver=args.linear_solver,
+                      linear_solver=args.linear_solver, output=args.output,
                       rtol=1e-5, atol=1e-7, progress=False)
     except SimulationError as exc:
         print(f"failed: {exc}")
