@@ -90,9 +90,14 @@ class _Pardiso:
     def __init__(self, matrix: Any):
         import pypardiso
 
+        from pypardiso.pardiso_wrapper import PyPardisoError
+
         self._matrix = matrix.tocsr()
         self._solver = pypardiso.PyPardisoSolver(mtype=11)
-        self._solver.factorize(self._matrix)
+        try:
+            self._solver.factorize(self._matrix)
+        except PyPardisoError as err:  # e.g. a zero pivot
+            raise np.linalg.LinAlgError(str(err)) from err
 
     def solve(self, rhs: NDArray) -> NDArray:
         return np.asarray(self._solver.solve(self._matrix, rhs), dtype=float)
