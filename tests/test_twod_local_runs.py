@@ -220,3 +220,22 @@ def test_confined_x2_independent_local_run_converges_to_the_1d_model():
     # measured: errors 6.1e-3, 1.06e-3, 2.35e-4 (h = 0.625, 0.3125, 0.156), orders 2.52, 2.17:
     # second order, pre-asymptotic on the coarsest grid
     assert 1.8 < orders[0] < 2.7 and 1.8 < orders[1] < 2.3, (errors, orders)
+
+
+def test_a_singular_factorisation_fails_the_run_with_its_reason(monkeypatch):
+    """A preconditioner that meets a singular Newton matrix in the steps makes the step fail; when
+    every step size fails the run stops with a SimulationError that names the reason and keeps
+    the output up to then."""
+    from gelphase.simulation import SimulationError
+
+    original = LocalProblem2D.precondition
+
+    def singular_in_steps(self, x, c):
+        if c != 0.0:
+            raise np.linalg.LinAlgError("test: singular")
+        return original(self, x, c)
+
+    monkeypatch.setattr(LocalProblem2D, "precondition", singular_in_steps)
+    with pytest.raises(SimulationError, match="the preconditioner's factorisation met a singular Newton matrix") as info:
+        simulate(PARAMS, **CELL, t_end=5.0, scheme="local", progress=False)
+    assert info.value.dataset.sizes["time"] == 1  # the initial state was kept

@@ -122,8 +122,11 @@ def consistent_state(
     for _ in range(max_newton):
         if m <= 1.0:
             return w
-        res = gmres(lambda v: disc.jvp(w, v, b, 0.0), -r, lambda x: disc.precondition(x, 0.0),
-                    weights, rtol=CONSISTENT_KRYLOV_RTOL, maxiter=3 * KRYLOV_MAXITER)
+        try:
+            res = gmres(lambda v: disc.jvp(w, v, b, 0.0), -r, lambda x: disc.precondition(x, 0.0),
+                        weights, rtol=CONSISTENT_KRYLOV_RTOL, maxiter=3 * KRYLOV_MAXITER)
+        except np.linalg.LinAlgError as exc:
+            raise ConsistencyError(f"the preconditioner met a singular Newton matrix ({exc})") from exc
         if stats is not None:
             stats.krylov_iterations += res.iterations
             stats.newton_iterations += 1
@@ -295,8 +298,12 @@ class KrylovNDF:
             else:
                 def apply(v, w=w):
                     return disc.jvp(w, v, b, c)
-            res = gmres(apply, -r, lambda x: disc.precondition(x, c),
-                        self._gmres_weights, rtol=self.krylov_rtol, maxiter=KRYLOV_MAXITER)
+            try:
+                res = gmres(apply, -r, lambda x: disc.precondition(x, c),
+                            self._gmres_weights, rtol=self.krylov_rtol, maxiter=KRYLOV_MAXITER)
+            except np.linalg.LinAlgError:  # a preconditioner that factorises met a singular matrix
+                self.stats.newton_iterations += 1
+                return 4, None
             self.stats.krylov_iterations += res.iterations
             self.stats.newton_iterations += 1
             if not res.converged or not np.all(np.isfinite(res.x)):
@@ -322,7 +329,8 @@ class KrylovNDF:
 
     _FAILURES = {1: "a Newton iterate left the admissible set (phi in (0, 1), law limits)",
                  2: "GMRES did not converge (or gave a non-finite Newton correction)",
-                 3: "Newton iterations did not converge"}
+                 3: "Newton iterations did not converge",
+                 4: "the preconditioner's factorisation met a singular Newton matrix"}
 
     def _reject(self, factor: float) -> None:
         _change_step(self.D, self.order, factor)
