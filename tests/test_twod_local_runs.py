@@ -239,3 +239,15 @@ def test_a_singular_factorisation_fails_the_run_with_its_reason(monkeypatch):
     with pytest.raises(SimulationError, match="the preconditioner's factorisation met a singular Newton matrix") as info:
         simulate(PARAMS, **CELL, t_end=5.0, scheme="local", progress=False)
     assert info.value.dataset.sizes["time"] == 1  # the initial state was kept
+
+
+def test_initial_equilibrium_of_a_case_that_once_failed():
+    """32 x 32, ell = 0, seed 2: with the equilibrium factorisation at c = 1e-8 its first Newton
+    correction had pressure components of 1e3 on the modes that are null at c = 0 and the line
+    search failed; at c = 1e-4 the initial state is found, with a small pressure."""
+    sim = Simulation2D({**PARAMS, "ell": 0.0}, L=(16.0, 16.0), dx=0.5, t_end=1.0, seed=2,
+                       scheme="local", progress=False)
+    z = sim.initial_state()
+    assert np.max(np.abs(z[..., 3])) < 1e-2
+    w = np.moveaxis(z[..., 1:], -1, 0)
+    assert np.max(np.abs(sim.disc.residual(w, z[..., 0], 0.0)[0])) < 1e-11 * sim.disc.J_mean

@@ -65,7 +65,7 @@ REUSE_ASSEMBLY = True
 #: initial swelling fields keep the wavenumbers below this fraction of Nyquist on each axis
 INITIAL_BAND = 0.5
 #: the c at which the Newton matrix of the equilibrium solves (c = 0) is factorised
-EQUILIBRIUM_SHIFT = 1e-8
+EQUILIBRIUM_SHIFT = 1e-4
 
 
 class _SuperLU:
