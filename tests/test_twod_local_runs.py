@@ -2,15 +2,11 @@
 the discrete conservation laws and energy descent along a run, the X1 <-> X2 symmetry of the mesh,
 bit-identical resume after SIGKILL, bad input, and the reduction to the 1D model (slow)."""
 
-import os
-import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
-import xarray as xr
 
 from gelphase import Simulation
 from gelphase.config import load_run_config
@@ -19,6 +15,7 @@ from gelphase.twod import Simulation2D, simulate
 from gelphase.twod.grid import ReferenceGrid
 from gelphase.twod.local.problem import DEFAULT_SWELLING_PENALTY, LocalProblem2D
 from gelphase.twod.output import RunDirectory2D
+from test_twod_resume import _cli, _kill_after_checkpoint, _load
 
 PARAMS = dict(phi_mean=0.4, chi=3.0, G=0.05, K=0.05, ell=2.0)
 CELL = dict(L=(4.0, 4.0), dx=0.5)
@@ -147,15 +144,6 @@ checkpoint_interval = 0.0
 """
 
 
-def _cli(*args):
-    return [sys.executable, "-m", "gelphase.cli", *args]
-
-
-def _load(path):
-    with xr.open_dataset(path, engine="h5netcdf") as ds:
-        return ds.load()
-
-
 def test_local_run_resumes_bit_identically_after_sigkill(tmp_path):
     run_file = tmp_path / "run.toml"
     run_file.write_text(RUN_FILE)
@@ -164,17 +152,8 @@ def test_local_run_resumes_bit_identically_after_sigkill(tmp_path):
     ref = _load(full)
     out = tmp_path / "killed.nc"
     parts = RunDirectory2D(out).path
-    proc = subprocess.Popen(_cli("simulate", str(run_file), "-o", str(out), "--quiet"),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    deadline = time.time() + 300
-    while time.time() < deadline:
-        if proc.poll() is not None:
-            pytest.fail(f"run ended before it could be killed: {proc.stderr.read().decode()}")
-        if (parts / "checkpoint.npz").exists() and len(list(parts.glob("row-*.npz"))) >= 12:
-            break
-        time.sleep(0.002)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
+    _kill_after_checkpoint(_cli("simulate", str(run_file), "-o", str(out), "--quiet"), parts,
+                           timeout=300, rows=12)
     rows_before = len(list(parts.glob("row-*.npz")))
     assert 0 < rows_before < ref.sizes["time"]
     ds = Simulation.resume(out, progress=False)

@@ -46,13 +46,13 @@ def _cli(*args):
     return [sys.executable, "-m", "gelphase.cli", *args]
 
 
-def _kill_after_checkpoint(cmd, parts, timeout=120):
+def _kill_after_checkpoint(cmd, parts, timeout=120, rows=3):
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.time() + timeout
     while time.time() < deadline:
         if proc.poll() is not None:
             pytest.fail(f"run ended before it could be killed: {proc.stderr.read().decode()}")
-        if (parts / "checkpoint.npz").exists() and len(list(parts.glob("row-*.npz"))) >= 3:
+        if (parts / "checkpoint.npz").exists() and len(list(parts.glob("row-*.npz"))) >= rows:
             break
         time.sleep(0.002)
     os.kill(proc.pid, signal.SIGKILL)

@@ -62,6 +62,19 @@ def _owner(n: int, s: int, c: int, reach: int) -> np.ndarray:
     return own
 
 
+def _colours(n1: int, n2: int, reach: int):
+    """Per colour of a field with this reach: ``(c1, s1, c2, s2, seen, col_node)``, the probed
+    nodes being ``[c1::s1, c2::s2]``; ``seen`` marks the equation nodes within reach of a probe,
+    ``col_node`` that probe's node index (-1 elsewhere)."""
+    s1, s2 = colour_period(n1, reach), colour_period(n2, reach)
+    for c1 in range(s1):
+        own1 = _owner(n1, s1, c1, reach)
+        for c2 in range(s2):
+            own2 = _owner(n2, s2, c2, reach)
+            seen = (own1[:, None] >= 0) & (own2[None, :] >= 0)
+            yield c1, s1, c2, s2, seen, np.where(seen, own1[:, None] * n2 + own2[None, :], -1)
+
+
 def newton_matrix(disc, w, b, c, *, gauge: bool = True) -> sp.csr_matrix:
     """The Newton matrix of the extended system at ``disc.extend(w)`` (CSR, size ``9 N``)."""
     W0 = disc.extend(w)
@@ -72,25 +85,16 @@ def newton_matrix(disc, w, b, c, *, gauge: bool = True) -> sp.csr_matrix:
     rows, cols, vals = [], [], []
     node = np.arange(N).reshape(n1, n2)
     for f in range(N_EXTENDED):
-        reach = FIELD_REACH[f]
-        s1, s2 = colour_period(n1, reach), colour_period(n2, reach)
-        for c1 in range(s1):
-            own1 = _owner(n1, s1, c1, reach)
-            for c2 in range(s2):
-                own2 = _owner(n2, s2, c2, reach)
-                seen = (own1[:, None] >= 0) & (own2[None, :] >= 0)
-                col_node = np.where(seen, own1[:, None] * n2 + own2[None, :], -1)
-                probe = np.zeros((n1, n2))
-                probe[c1::s1, c2::s2] = 1.0
-                V = np.zeros((N_EXTENDED, n1, n2))
-                V[f] = probe
-                D = disc.extended_residual(W0 + (1j * h) * V, b, c).imag / h
-                for e in range(N_EXTENDED):
-                    block = D[e]
-                    nz = seen & (block != 0.0)
-                    rows.append(e * N + node[nz])
-                    cols.append(f * N + col_node[nz])
-                    vals.append(block[nz])
+        for c1, s1, c2, s2, seen, col_node in _colours(n1, n2, FIELD_REACH[f]):
+            V = np.zeros((N_EXTENDED, n1, n2))
+            V[f, c1::s1, c2::s2] = 1.0
+            D = disc.extended_residual(W0 + (1j * h) * V, b, c).imag / h
+            for e in range(N_EXTENDED):
+                block = D[e]
+                nz = seen & (block != 0.0)
+                rows.append(e * N + node[nz])
+                cols.append(f * N + col_node[nz])
+                vals.append(block[nz])
     rows = np.concatenate(rows)
     cols = np.concatenate(cols)
     vals = np.concatenate(vals)
@@ -118,25 +122,19 @@ def darcy_matrix(disc, w, *, gauge: bool = True) -> sp.csr_matrix:
     n1, n2 = disc.shape
     N = n1 * n2
     h = COMPLEX_STEP
-    s1, s2 = colour_period(n1, DARCY_REACH), colour_period(n2, DARCY_REACH)
     node = np.arange(N).reshape(n1, n2)
     rows, cols, vals = [], [], []
     for f in range(3):
-        for c1 in range(s1):
-            own1 = _owner(n1, s1, c1, DARCY_REACH)
-            for c2 in range(s2):
-                own2 = _owner(n2, s2, c2, DARCY_REACH)
-                seen = (own1[:, None] >= 0) & (own2[None, :] >= 0)
-                col_node = np.where(seen, own1[:, None] * n2 + own2[None, :], -1)
-                Z = w.astype(complex)
-                Z[f, c1::s1, c2::s2] += 1j * h
-                D = -disc.darcy(Z[0], Z[1], Z[2]).imag / h
-                nz = seen & (D != 0.0)
-                if gauge:
-                    nz[0, 0] = False
-                rows.append(node[nz])
-                cols.append(f * N + col_node[nz])
-                vals.append(D[nz])
+        for c1, s1, c2, s2, seen, col_node in _colours(n1, n2, DARCY_REACH):
+            Z = w.astype(complex)
+            Z[f, c1::s1, c2::s2] += 1j * h
+            D = -disc.darcy(Z[0], Z[1], Z[2]).imag / h
+            nz = seen & (D != 0.0)
+            if gauge:
+                nz[0, 0] = False
+            rows.append(node[nz])
+            cols.append(f * N + col_node[nz])
+            vals.append(D[nz])
     M = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                       shape=(N_EXTENDED * N, N_EXTENDED * N)).tocsr()
     M.sum_duplicates()
