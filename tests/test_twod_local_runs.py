@@ -1,5 +1,5 @@
 """Runs with the local 2D scheme (``simulate(..., scheme="local")``, docs/model2d.md section 11):
-the discrete conservation laws and energy descent along a run, the X1 <-> X2 symmetry of the mesh,
+the X1 <-> X2 symmetry of the mesh (conservation and energy descent: tests/test_twod_schemes.py),
 bit-identical resume after SIGKILL, bad input, and the reduction to the 1D model (slow)."""
 
 import subprocess
@@ -13,38 +13,12 @@ from gelphase.config import load_run_config
 from gelphase.parameters import ParameterError
 from gelphase.twod import Simulation2D, simulate
 from gelphase.twod.grid import ReferenceGrid
-from gelphase.twod.local.problem import DEFAULT_SWELLING_PENALTY, LocalProblem2D
+from gelphase.twod.local.problem import LocalProblem2D
 from gelphase.twod.output import RunDirectory2D
 from test_twod_resume import _cli, _kill_after_checkpoint, _load
 
 PARAMS = dict(phi_mean=0.4, chi=3.0, G=0.05, K=0.05, ell=2.0)
 CELL = dict(L=(4.0, 4.0), dx=0.5)
-
-
-@pytest.fixture(scope="module")
-def run():
-    """8 x 8 points from noise to t = 80: the mixture separates."""
-    return simulate(PARAMS, **CELL, t_end=80.0, seed=3, noise=1e-2, scheme="local", progress=False,
-                    rtol=1e-5, atol=1e-7)
-
-
-def test_local_run_records_its_scheme(run):
-    assert run.attrs["status"] == "complete"
-    assert run.attrs["scheme"] == "local"
-    assert run.attrs["swelling_penalty"] == DEFAULT_SWELLING_PENALTY
-
-
-def test_local_run_conserves_volume_and_network_mass_and_dissipates(run):
-    phi = run.phi.values
-    assert np.ptp(phi[-1]) > 0.05  # the run is no longer near the homogeneous state
-    V = run.solvent_volume.values
-    assert np.max(np.abs(V - V[0])) <= 1e-13 * abs(V[0])
-    M = run.network_mass.values
-    assert np.max(np.abs(M - M[0])) <= 1e-13 * M[0]
-    F = run.free_energy.values
-    assert F[-1] < F[0] - 1e-3
-    assert np.all(np.diff(F) <= 1e-12 * np.abs(F[:-1]))
-    assert np.max(run.mechanical_residual.values) < 1e-9
 
 
 def test_local_scheme_is_symmetric_under_exchange_of_the_axes():

@@ -56,6 +56,7 @@ from pydantic_core import PydanticCustomError
 
 from .parameters import ParameterError, Parameters
 from .twod.integrator import SOLVERS_2D
+from .twod.schemes import DEFAULT_SCHEME, registered_schemes, scheme_settings
 
 __all__ = ["RunConfig", "load_run_config", "parse_run_config"]
 
@@ -136,10 +137,11 @@ class GridConfig(_Strict):
     @field_validator("scheme", mode="before")
     @classmethod
     def _scheme(cls, v: Any) -> Any:
-        if v is not None and v not in ("spectral", "local"):
+        if v is not None and v not in registered_schemes():
+            others = " or ".join(repr(name) for name in registered_schemes() if name != DEFAULT_SCHEME)
             raise _grid_error(
-                f"[grid] scheme = {v!r} is not a 2D discretisation: choose 'spectral' (the "
-                "default) or 'local'"
+                f"[grid] scheme = {v!r} is not a 2D discretisation: choose {DEFAULT_SCHEME!r} (the "
+                f"default) or {others}"
             )
         return v
 
@@ -156,17 +158,17 @@ class GridConfig(_Strict):
                     f"[grid] base = {self.base!r} is a setting of 2D runs: give L = [L1, L2], "
                     "or drop base for a 1D run"
                 )
-            for name in ("couple_modulus", "scheme", "swelling_penalty", "linear_solver"):
+            for name in ("couple_modulus", "scheme", *scheme_settings()):
                 if getattr(self, name) is not None:
                     raise _grid_error(
                         f"[grid] {name} = {getattr(self, name)!r} is a setting of 2D runs: "
                         f"give L = [L1, L2], or drop {name} for a 1D run"
                     )
-        for name in ("swelling_penalty", "linear_solver"):
-            if getattr(self, name) is not None and self.scheme != "local":
+        for name, owner in scheme_settings().items():
+            if getattr(self, name) is not None and (self.scheme or DEFAULT_SCHEME) != owner:
                 raise _grid_error(
-                    f"[grid] {name} = {getattr(self, name)!r} is a setting of the local scheme: "
-                    f"give scheme = 'local', or drop {name}"
+                    f"[grid] {name} = {getattr(self, name)!r} is a setting of the {owner} scheme: "
+                    f"give scheme = {owner!r}, or drop {name}"
                 )
         return self
 
@@ -327,7 +329,7 @@ class RunConfig(_Strict):
                 dx=self.grid.dx,
                 base=self.grid.base or "isotropic",
                 **{name: getattr(self.grid, name)
-                   for name in ("couple_modulus", "scheme", "swelling_penalty", "linear_solver")
+                   for name in ("couple_modulus", "scheme", *scheme_settings())
                    if getattr(self.grid, name) is not None},
                 t_end=t.t_end,
                 times=times,

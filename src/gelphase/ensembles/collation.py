@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 
 from .. import __version__
 from ..parameters import ParameterError
+from ..twod.schemes import scheme_settings
 from .manifest import load_sweep_directory
 from .run import ANALYSIS_NAMES, _decode, inspect_run
 from .spec import run_seed
@@ -141,7 +142,7 @@ def _read_run(path: Path, n_times: int, fields: bool) -> _RunData:
 
 
 #: attributes of the first 2D run that describe every run of the sweep (the cell and its grid)
-_CELL_ATTRS = ("base", "couple_modulus", "scheme", "swelling_penalty", "linear_solver", "L1", "L2", "N1", "N2", "dx1", "dx2")
+_CELL_ATTRS = ("base", "couple_modulus", "scheme", *scheme_settings(), "L1", "L2", "N1", "N2", "dx1", "dx2")
 #: attributes of :func:`gelphase.twod.analysis.analyse` that record how the fields were analysed
 _ANALYSIS_ATTRS = ("threshold", "phase", "connectivity", "domain_depth", "stripe_anisotropy",
                    "droplet_fill")

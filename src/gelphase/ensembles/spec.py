@@ -84,6 +84,7 @@ from pydantic import (
 
 from ..config import GridConfig, SolverConfig, check_dimensions
 from ..twod.integrator import SOLVERS_2D
+from ..twod.schemes import scheme_settings
 from ..parameters import ParameterError, Parameters, numeric_parameters, parameter_specs
 from ..simulation import default_output_times
 from .run import RunTask
@@ -439,7 +440,7 @@ class SweepSpec(_Strict):
                 dx=list(self.grid.dx) if isinstance(self.grid.dx, tuple) else self.grid.dx,
                 base=self.grid.base or "isotropic",
                 **{name: getattr(self.grid, name)
-                   for name in ("couple_modulus", "scheme", "swelling_penalty", "linear_solver")
+                   for name in ("couple_modulus", "scheme", *scheme_settings())
                    if getattr(self.grid, name) is not None},
                 times=times.tolist(),
                 noise=self.initial.noise,

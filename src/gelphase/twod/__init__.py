@@ -22,7 +22,11 @@ Modules
     integrator.
 ``local``
     a local (P1 finite-element) semi-discrete model on the triangulated reference grid whose
-    Newton matrix is sparse (``docs/model2d.md`` section 11; no time integrator yet).
+    Newton matrix is sparse (``docs/model2d.md`` section 11), run with GMRES preconditioned by
+    sparse LU factorisations of that matrix (``simulate(..., scheme="local")``).
+``schemes``
+    the registry of the 2D discretisations (``"spectral"``, ``"local"``) and the interface
+    each provides.
 ``simulation``, ``observers``, ``output``
     2D runs (:func:`simulate`, :class:`Simulation2D`): initial state, observers, streaming
     netCDF output, checkpoints and resume (``docs/twod.md``).

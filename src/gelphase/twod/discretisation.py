@@ -143,6 +143,8 @@ class Discretisation2D:
 
     #: the name of this discretisation in run files and output attributes
     scheme = "spectral"
+    #: matrix factorisations made (none: the preconditioner is a Fourier-space inverse)
+    factorisations = 0
 
     def __init__(self, params: Parameters | Mapping[str, Any], grid: ReferenceGrid, base: str,
                  *, couple_modulus: float = DEFAULT_COUPLE_MODULUS):
@@ -176,6 +178,11 @@ class Discretisation2D:
     @property
     def shape(self) -> tuple[int, int]:
         return self.grid.shape
+
+    @property
+    def settings(self) -> dict[str, Any]:
+        """The scheme's own settings (none: ``couple_modulus`` belongs to the model)."""
+        return {}
 
     def representable(self, J: NDArray) -> NDArray:
         """An initial swelling as this scheme holds it: unchanged (the consistent-state solve

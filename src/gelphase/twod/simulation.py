@@ -49,20 +49,22 @@ from ..observers import Observer, ObserverError
 from ..parameters import ParameterError, Parameters
 from ..simulation import SimulationError
 from ..simulation import _attr_value as attr_value_1d
-from .discretisation import DEFAULT_COUPLE_MODULUS, Discretisation2D
-from .local.problem import DEFAULT_SWELLING_PENALTY, LocalProblem2D
+from .discretisation import DEFAULT_COUPLE_MODULUS
 from .grid import MIN_POINTS, ReferenceGrid, grid_from_spacing
 from .integrator import SOLVERS_2D, ConsistencyError, KrylovNDF, initial_state
 from .model import check_base, resolve_parameters
 from .observers import ObservedState2D, ObserverSet2D, validate_observers_2d
 from .output import RunDirectory2D, assemble_2d
+from .schemes import (DEFAULT_SCHEME, SemiDiscrete2D, check_scheme_settings, get_scheme,
+                      registered_schemes, scheme_settings)
 
 __all__ = ["Simulation2D", "simulate", "initial_swelling", "SOLVERS_2D", "SCHEMES_2D",
            "INITIAL_MEAN_RTOL"]
 
-#: the 2D discretisations: the pseudo-spectral scheme (docs/model2d.md section 10, the default)
-#: and the local P1 scheme with a sparse-LU preconditioner (section 11)
-SCHEMES_2D = ("spectral", "local")
+#: the names of the 2D discretisations (:mod:`gelphase.twod.schemes`): the pseudo-spectral
+#: scheme (docs/model2d.md section 10, the default) and the local P1 scheme with a sparse-LU
+#: preconditioner (section 11)
+SCHEMES_2D = registered_schemes()
 
 #: relative tolerance on the mean of phi0/phi of a given initial array
 INITIAL_MEAN_RTOL = 1e-3
@@ -133,7 +135,7 @@ def _check_spacing(dx: Any, L: tuple[float, float]) -> tuple[float, float] | flo
     return (out[0], out[1]) if _is_pair(dx) else out[0]
 
 
-def initial_swelling(disc: Discretisation2D | LocalProblem2D, phi: NDArray) -> NDArray:
+def initial_swelling(disc: SemiDiscrete2D, phi: NDArray) -> NDArray:
     """``J = phi0 / phi`` as the scheme holds it (``disc.representable``), shifted by a constant
     to the exact mean swelling ``J_mean``."""
     J = disc.representable(disc.phi0 / np.asarray(phi, dtype=float))
@@ -190,12 +192,13 @@ class Simulation2D:
         default 1). It regularises the mechanics at short wavelengths and leaves the 1D
         reduction and the neo-Hookean growth rates unchanged.
     scheme : {"spectral", "local"}
-        The discretisation (:data:`SCHEMES_2D`): ``"spectral"`` (default) or ``"local"``, the P1
+        The discretisation (:data:`SCHEMES_2D`, the registry :mod:`gelphase.twod.schemes`):
+        ``"spectral"`` (default) or ``"local"``, the P1
         finite-element scheme whose GMRES is preconditioned by sparse LU factorisations of its own
         Newton matrix (:class:`~gelphase.twod.local.problem.LocalProblem2D`; ``docs/model2d.md``
         section 11). The local scheme needs few GMRES iterations in separated states, where the
-        spectral one needs many, but each factorisation costs seconds at 32 x 32 and a minute at
-        64 x 64 (SuperLU).
+        spectral one needs many, but each factorisation costs seconds at 32 x 32 and, at 64 x 64,
+        about 50 s with SuperLU and 3 s with PARDISO.
     swelling_penalty : float, optional
         ``beta`` of the local scheme (default
         :data:`~gelphase.twod.local.problem.DEFAULT_SWELLING_PENALTY`); not a setting of the
@@ -226,7 +229,7 @@ class Simulation2D:
         progress: bool | None = None,
         observers: Sequence[Observer] | None = None,
         couple_modulus: float = DEFAULT_COUPLE_MODULUS,
-        scheme: str = "spectral",
+        scheme: str = DEFAULT_SCHEME,
         swelling_penalty: float | None = None,
         linear_solver: str | None = None,
     ) -> None:
@@ -279,26 +282,15 @@ class Simulation2D:
         self.observers = validate_observers_2d(observers)
         values = resolve_parameters(params, {}, base=self.base)  # the 2D rules, named errors
         self.grid: ReferenceGrid = grid_from_spacing(self.L, self.dx, float(values["ell"]))
-        if scheme not in SCHEMES_2D:
-            raise ParameterError(f"scheme = {scheme!r} is not a 2D discretisation: choose one of {SCHEMES_2D}")
+        entry = get_scheme(scheme)
+        settings = check_scheme_settings(
+            scheme, {"swelling_penalty": swelling_penalty, "linear_solver": linear_solver})
         self.scheme = scheme
-        self.disc: Discretisation2D | LocalProblem2D
-        if scheme == "local":
-            penalty = DEFAULT_SWELLING_PENALTY if swelling_penalty is None else swelling_penalty
-            self.disc = LocalProblem2D(params, self.grid, self.base, couple_modulus=couple_modulus,
-                                       swelling_penalty=penalty,
-                                       linear_solver="superlu" if linear_solver is None else linear_solver)
-        else:
-            for name, value in (("swelling_penalty", swelling_penalty), ("linear_solver", linear_solver)):
-                if value is not None:
-                    raise ParameterError(
-                        f"{name} = {value!r} is a setting of the local scheme: give "
-                        f"scheme = 'local', or drop {name}"
-                    )
-            self.disc = Discretisation2D(params, self.grid, self.base, couple_modulus=couple_modulus)
+        self.disc: SemiDiscrete2D = entry.build(params, self.grid, self.base,
+                                                couple_modulus=couple_modulus, **settings)
         self.couple_modulus = self.disc.couple_modulus
-        self.swelling_penalty = getattr(self.disc, "swelling_penalty", None)
-        self.linear_solver = getattr(self.disc, "linear_solver", None)
+        #: the scheme's own settings, as its model holds them (recorded in config and attributes)
+        self.scheme_settings = dict(self.disc.settings)
         try:
             KrylovNDF(self.disc, 0.0, np.zeros(self.grid.shape + (4,)) + [self.disc.J_mean, 0, 0, 0],
                       **self._integrator_options())
@@ -370,10 +362,9 @@ class Simulation2D:
             "couple_modulus": self.couple_modulus,
             "version": __version__,
         }
-        if self.scheme != "spectral":
+        if self.scheme != DEFAULT_SCHEME:
             config["scheme"] = self.scheme
-            config["swelling_penalty"] = self.swelling_penalty
-            config["linear_solver"] = self.linear_solver
+            config.update(self.scheme_settings)
         if self.observers:
             config["observers"] = ObserverSet2D(self.observers).describe()
         return config
@@ -396,8 +387,8 @@ class Simulation2D:
             checkpoint_interval=config["checkpoint_interval"], progress=progress,
             observers=observers,
             couple_modulus=config.get("couple_modulus", DEFAULT_COUPLE_MODULUS),
-            scheme=config.get("scheme", "spectral"), swelling_penalty=config.get("swelling_penalty"),
-            linear_solver=config.get("linear_solver"),
+            scheme=config.get("scheme", DEFAULT_SCHEME),
+            **{name: config[name] for name in scheme_settings() if name in config},
             **extra,
         )
 
@@ -443,9 +434,7 @@ class Simulation2D:
             "parameters": json.dumps(self.disc.values, sort_keys=True, default=_plain),
             "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         }
-        if self.swelling_penalty is not None:
-            attrs["swelling_penalty"] = float(self.swelling_penalty)
-            attrs["linear_solver"] = str(self.linear_solver)
+        attrs.update({k: _attr_value(v) for k, v in self.scheme_settings.items()})
         attrs.update({k: _attr_value(v) for k, v in self.disc.values.items()})
         attrs.update({f"stats_{k}": v for k, v in stats.items()})
         return attrs
@@ -572,7 +561,7 @@ class Simulation2D:
                              observer=exc.observer) from cause
         finally:
             observers.finish()
-        integ.stats.factorizations = getattr(self.disc, "factorisations", 0)
+        integ.stats.factorizations = self.disc.factorisations
         path = self._assemble(run, "complete", integ.stats.as_dict(), observers)
         run.remove()
         ds = open_run(path)

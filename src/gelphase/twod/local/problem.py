@@ -208,6 +208,11 @@ class LocalProblem2D:
     def shape(self) -> tuple[int, int]:
         return self.grid.shape
 
+    @property
+    def settings(self) -> dict[str, Any]:
+        """The scheme's own settings: ``swelling_penalty`` and ``linear_solver``."""
+        return {"swelling_penalty": float(self.swelling_penalty), "linear_solver": self.linear_solver}
+
     # ------------------------------------------------------------------ fields
     def fields(self, u1: NDArray, u2: NDArray) -> NodalFields:
         s = self.local.fields(u1, u2)
