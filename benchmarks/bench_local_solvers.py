@@ -20,10 +20,24 @@ Part 4 (``--parts 4``): the benchmark case on ``--run-size`` points to ``--t-end
 refactorising after a change of c alone from the assembled matrix (``REUSE_ASSEMBLY``, the default)
 and with a new assembly at the current iterate: counts, wall time, largest difference of phi.
 
-    OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 python benchmarks/bench_local_solvers.py [--sizes 16 32 48 64]
-        [--parts 1 2] [--run-size 32] [--t-end 300]
+Part 5 (``--parts 5``): PARDISO alone on larger grids (``--sizes 64 128``), the state of part 1:
+assembly, first factorisation (with the ordering), refactorisation with the same pattern and one
+solve (best of 3), the per-call costs of a step of a run.
 
-Parts 1 and 2 need the optional package pypardiso (``pip install 'gelphase[pardiso]'``).
+Part 6 (``--parts 6 --state RUN.nc``): the Newton matrix at the last state of a local-scheme run
+(``bench_local_scheme_run.py --output``; the history chosen so that the state solves the step of
+coefficient c = its last step size), with the entries coupling nodes more than R grid steps apart
+dropped, R = 2 and 1: their share, the PARDISO factorisation time, and the GMRES iterations
+(restart 100, tolerance 1e-6) the truncated matrix needs as preconditioner of the whole one.
+
+Part 7 (``--parts 7``): the benchmark case on ``--run-size`` points to ``--t-end`` with
+``--linear-solver``, step factorisations in double and in single precision (``factor_precision``),
+side by side: counts, wall time, largest difference of phi and of the free energy.
+
+    OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 python benchmarks/bench_local_solvers.py [--sizes 16 32 48 64]
+        [--parts 1 2] [--run-size 32] [--t-end 300] [--state RUN.nc]
+
+Parts 1, 2, 5 and 6 need the optional package pypardiso (``pip install 'gelphase[pardiso]'``).
 """
 
 from __future__ import annotations
@@ -139,12 +153,127 @@ def part4(n: int, t_end: float) -> None:
           f"max |phi difference| at t = {t_end:g}: {diff:.1e}")
 
 
+def part5(sizes) -> None:
+    print("part 5: PARDISO on the local Newton matrix at a random state, c = 1 (solve: best of 3)")
+    print(f"{'N':>4} {'unknowns':>9} {'nnz':>9} {'assembly':>9} {'factorise':>10} {'refactorise':>12} "
+          f"{'solve':>7}")
+    for n in sizes:
+        problem = LocalProblem2D(PARAMS, ReferenceGrid(0.5 * n, 0.5 * n, n, n, ell=PARAMS["ell"]),
+                                 "isotropic")
+        w, b = _random_state(problem, n)
+        t0 = time.perf_counter()
+        M = problem.local.newton_matrix(w, b, 1.0, gauge=True).tocsr()
+        t_asm = time.perf_counter() - t0
+        import pypardiso
+
+        solver = pypardiso.PyPardisoSolver(mtype=11)
+        t0 = time.perf_counter()
+        solver.factorize(M)
+        t_first = time.perf_counter() - t0
+        solver.set_phase(22)  # numerical factorisation with the analysis kept
+        t0 = time.perf_counter()
+        solver._call_pardiso(M, np.zeros(M.shape[0]))
+        t_re = time.perf_counter() - t0
+        rhs = np.random.default_rng(1).standard_normal(M.shape[0])
+        t_solve = np.inf
+        for _ in range(3):
+            t0 = time.perf_counter()
+            solver.solve(M, rhs)
+            t_solve = min(t_solve, time.perf_counter() - t0)
+        solver.free_memory(everything=True)
+        print(f"{n:4d} {M.shape[0]:9d} {M.nnz:9d} {t_asm:8.2f}s {t_first:9.2f}s {t_re:11.2f}s "
+              f"{t_solve:6.3f}s", flush=True)
+
+
+def part6(path: str) -> None:
+    import pypardiso
+    import scipy.sparse as sps
+    import scipy.sparse.linalg as spla
+    import xarray as xr
+
+    from gelphase.twod import Simulation2D
+
+    with xr.open_dataset(path) as ds:
+        ds = ds.isel(time=-1).load()
+    a = ds.attrs
+    n1, n2 = int(a["N1"]), int(a["N2"])
+    sim = Simulation2D(dict(phi_mean=a["phi_mean"], chi=a["chi"], G=a["G"], K=a["K"], ell=a["ell"]),
+                       L=(float(a["L1"]), float(a["L2"])), dx=(float(a["dx1"]), float(a["dx2"])),
+                       t_end=1.0, base=a["base"], scheme="local",
+                       swelling_penalty=float(a["swelling_penalty"]))
+    local = sim.disc.local
+    m1, m2 = local.Fbar
+    X = ds.X.values[:, None] * np.ones((1, n2))
+    Y = np.ones((n1, 1)) * ds.Y.values[None, :]
+    lab = (m1 * float(a["L1"]), m2 * float(a["L2"]))
+    u = [(ds.x.values - m1 * X + lab[0] / 2) % lab[0] - lab[0] / 2,
+         (ds.y.values - m2 * Y + lab[1] / 2) % lab[1] - lab[1] / 2]
+    w = np.stack((u[0] - u[0].mean(), u[1] - u[1].mean(), ds.p.values))
+    c = float(ds.step_size.values)
+    b = local.fields(w[0], w[1]).Jn - c * local.darcy(*w)
+    M = local.newton_matrix(w, b, c).tocoo()
+    N = n1 * n2
+    node = np.arange(M.shape[0]) % N
+    (ri, rj), (ci, cj) = np.divmod(node[M.row], n2), np.divmod(node[M.col], n2)
+    d1, d2 = np.abs(ri - ci), np.abs(rj - cj)
+    dist = np.maximum(np.minimum(d1, n1 - d1), np.minimum(d2, n2 - d2))
+    print(f"part 6: {path}, t = {float(ds.time):g}, c = {c:.4g}: phi {float(ds.phi.min()):.3f}-"
+          f"{float(ds.phi.max()):.3f}; {M.nnz} entries")
+    total = np.abs(M.data).sum()
+    rhs = np.zeros(M.shape[0])
+    rhs[:3 * N] = np.random.default_rng(1).standard_normal(3 * N)
+    for e, _ in sparse.GAUGE_ROWS:
+        rhs[e * N] = 0.0
+    full = M.tocsr()
+    for R in (3, 2, 1):
+        keep = dist <= R
+        A = sps.csr_matrix((M.data[keep], (M.row[keep], M.col[keep])), shape=M.shape)
+        solver = pypardiso.PyPardisoSolver(mtype=11)
+        t0 = time.perf_counter()
+        solver.factorize(A)
+        t_f = time.perf_counter() - t0
+        count = [0]
+        pre = spla.LinearOperator(M.shape, dtype=float,
+                                  matvec=lambda v: solver.solve(A, np.asarray(v, dtype=float).ravel()))
+        x, _ = spla.gmres(full, rhs, M=pre, rtol=1e-6, restart=100, maxiter=1,
+                          callback=lambda _: count.__setitem__(0, count[0] + 1), callback_type="pr_norm")
+        res = np.linalg.norm(full @ x - rhs) / np.linalg.norm(rhs)
+        solver.free_memory(everything=True)
+        print(f"   reach <= {R}: {keep.sum()} entries ({np.abs(M.data[~keep]).sum() / total:.1e} of the "
+              f"absolute sum dropped), factorisation {t_f:.2f} s, GMRES {count[0]} iterations, "
+              f"relative residual {res:.1e}", flush=True)
+
+
+def part7(n: int, t_end: float, linear_solver: str) -> None:
+    print(f"part 7: the benchmark case on {n} x {n} to t = {t_end:g} with {linear_solver}, step "
+          "factorisations in double and in single precision")
+    runs = {}
+    for precision in ("double", "single"):
+        t0 = time.perf_counter()
+        ds = simulate(PARAMS, L=(0.5 * n, 0.5 * n), dx=0.5, t_end=t_end, seed=0, scheme="local",
+                      linear_solver=linear_solver, factor_precision=precision, rtol=1e-5, atol=1e-7,
+                      progress=False)
+        runs[precision] = (ds, time.perf_counter() - t0)
+        a = ds.attrs
+        phi = ds.phi.values[-1]
+        print(f"   {precision:6s}: {a['stats_steps']} steps, {a['stats_newton_iterations']} Newton, "
+              f"{a['stats_krylov_iterations'] / a['stats_newton_iterations']:.2f} GMRES per Newton, "
+              f"{a['stats_factorizations']} factorisations, phi {phi.min():.3f}-{phi.max():.3f}, "
+              f"wall {runs[precision][1]:.0f} s", flush=True)
+    (d, t_d), (s_, t_s) = runs["double"], runs["single"]
+    print(f"   wall time double / single: {t_d / t_s:.2f}x; max |phi difference| over the outputs "
+          f"{np.max(np.abs(d.phi.values - s_.phi.values)):.1e}, free energy to "
+          f"{np.max(np.abs(s_.free_energy.values / d.free_energy.values - 1)):.1e} (relative)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[16, 32, 48, 64])
     ap.add_argument("--parts", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--run-size", type=int, default=32)
     ap.add_argument("--t-end", type=float, default=300.0)
+    ap.add_argument("--state", default=None, help="run file of part 6")
+    ap.add_argument("--linear-solver", default="pardiso", help="sparse LU of part 7")
     args = ap.parse_args()
     if 1 in args.parts:
         part1(args.sizes)
@@ -154,6 +283,14 @@ def main() -> None:
         part3(args.sizes)
     if 4 in args.parts:
         part4(args.run_size, args.t_end)
+    if 5 in args.parts:
+        part5(args.sizes)
+    if 6 in args.parts:
+        if args.state is None:
+            ap.error("part 6 needs --state RUN.nc")
+        part6(args.state)
+    if 7 in args.parts:
+        part7(args.run_size, args.t_end, args.linear_solver)
 
 
 if __name__ == "__main__":

@@ -70,6 +70,35 @@ def test_pardiso_and_superlu_give_the_same_run():
     np.testing.assert_allclose(b.free_energy.values, a.free_energy.values, rtol=1e-8)
 
 
+@pytest.mark.parametrize("linear_solver", ["superlu", "pardiso"])
+def test_single_precision_factors_give_the_run_to_the_newton_tolerance(linear_solver):
+    """Float32 step factorisations only precondition GMRES, which solves the double-precision
+    Newton systems: the run is that of float64 factors to the Newton tolerance, and the
+    equilibrium factorisation stays float64."""
+    if linear_solver == "pardiso":
+        pytest.importorskip("pypardiso")
+    kw = dict(**CELL, times=[0.0, 10.0, 40.0], seed=2, noise=1e-2, scheme="local",
+              linear_solver=linear_solver, progress=False, rtol=1e-6, atol=1e-8)
+    runs = {}
+    for precision in ("double", "single"):
+        sim = Simulation2D(PARAMS, factor_precision=precision, **kw)
+        runs[precision] = sim.run()
+        slots = sim.disc._factors
+        assert slots["equilibrium"].lu._dtype == np.float64
+        assert slots["step"].lu._dtype == (np.float32 if precision == "single" else np.float64)
+    a, b = runs["double"], runs["single"]
+    assert b.attrs["factor_precision"] == "single" and a.attrs["factor_precision"] == "double"
+    assert np.ptp(a.phi.values[-1]) > 2 * np.ptp(a.phi.values[0])  # the perturbation grew
+    np.testing.assert_allclose(b.phi.values, a.phi.values, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(b.free_energy.values, a.free_energy.values, rtol=1e-8)
+    assert abs(b.attrs["stats_steps"] - a.attrs["stats_steps"]) <= 0.05 * a.attrs["stats_steps"]
+    with pytest.raises(ParameterError, match=r"^factor_precision = 'half' is not a precision of the "
+                                             r"local scheme's factorisations: choose one of \('double', 'single'\)$"):
+        Simulation2D(PARAMS, **CELL, t_end=1.0, scheme="local", factor_precision="half")
+    with pytest.raises(ParameterError, match=r"^factor_precision = 'single' is a setting of the local scheme"):
+        Simulation2D(PARAMS, **CELL, t_end=1.0, factor_precision="single")
+
+
 def test_local_scheme_in_run_files(tmp_path):
     def config(grid_lines):
         path = tmp_path / "run.toml"
@@ -80,6 +109,10 @@ def test_local_scheme_in_run_files(tmp_path):
     kwargs = cfg.simulation_kwargs()
     assert kwargs["scheme"] == "local" and kwargs["swelling_penalty"] == 0.3
     assert kwargs["linear_solver"] == "superlu"
+    kwargs = config('scheme = "local"\nfactor_precision = "single"').simulation_kwargs()
+    assert kwargs["factor_precision"] == "single"
+    with pytest.raises(ParameterError, match=r"\[grid\] factor_precision = 'single' is a setting of the local scheme"):
+        config('factor_precision = "single"')
     with pytest.raises(ParameterError, match=r"\[grid\] linear_solver = 'superlu' is a setting of the local scheme"):
         config('linear_solver = "superlu"')
     with pytest.raises(ParameterError, match=r"\[grid\] scheme = 'fem' is not a 2D discretisation"):

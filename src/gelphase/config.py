@@ -113,6 +113,8 @@ class GridConfig(_Strict):
                                   "beta (default 0.1)")
     linear_solver: Any = Field(None, description="2D local scheme only: its sparse LU, 'superlu' "
                                "(default) or 'pardiso'")
+    factor_precision: Any = Field(None, description="2D local scheme only: precision of its step "
+                                  "factorisations, 'double' (default) or 'single'")
 
     @field_validator("L", mode="before")
     @classmethod

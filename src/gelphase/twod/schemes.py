@@ -12,7 +12,7 @@ consistent-state solves, the observers and the run's checkpoints the interface
 ``"local"``
     the P1 finite-element model on the triangulated reference grid, preconditioned by sparse LU
     factorisations of its own Newton matrix (:class:`~gelphase.twod.local.problem.LocalProblem2D`,
-    section 11). Settings ``swelling_penalty`` and ``linear_solver``.
+    section 11). Settings ``swelling_penalty``, ``linear_solver`` and ``factor_precision``.
 
 A new scheme is one module that defines its model plus one :func:`register_scheme` entry at the
 end of this module; the scheme tests (``tests/test_twod_schemes.py``) run every registered scheme.
@@ -153,4 +153,5 @@ register_scheme(Scheme2D(
     Discretisation2D))
 register_scheme(Scheme2D(
     "local", "P1 finite elements, preconditioned by sparse LU factorisations (docs/model2d.md section 11)",
-    LocalProblem2D, {"swelling_penalty": DEFAULT_SWELLING_PENALTY, "linear_solver": "superlu"}))
+    LocalProblem2D, {"swelling_penalty": DEFAULT_SWELLING_PENALTY, "linear_solver": "superlu",
+                     "factor_precision": "double"}))

@@ -206,6 +206,10 @@ class Simulation2D:
     linear_solver : {"superlu", "pardiso"}, optional
         The sparse LU of the local scheme (default ``"superlu"``; ``"pardiso"`` needs the optional
         package pypardiso); not a setting of the spectral scheme.
+    factor_precision : {"double", "single"}, optional
+        Precision of the local scheme's step factorisations (default ``"double"``; ``"single"``:
+        float32 factors, the same run to the Newton tolerance and faster,
+        :class:`~gelphase.twod.local.problem.LocalProblem2D`); not a setting of the spectral scheme.
     """
 
     def __init__(
@@ -232,6 +236,7 @@ class Simulation2D:
         scheme: str = DEFAULT_SCHEME,
         swelling_penalty: float | None = None,
         linear_solver: str | None = None,
+        factor_precision: str | None = None,
     ) -> None:
         if isinstance(params, Parameters):
             self._param_kind = "Parameters"
@@ -284,7 +289,8 @@ class Simulation2D:
         self.grid: ReferenceGrid = grid_from_spacing(self.L, self.dx, float(values["ell"]))
         entry = get_scheme(scheme)
         settings = check_scheme_settings(
-            scheme, {"swelling_penalty": swelling_penalty, "linear_solver": linear_solver})
+            scheme, {"swelling_penalty": swelling_penalty, "linear_solver": linear_solver,
+                     "factor_precision": factor_precision})
         self.scheme = scheme
         self.disc: SemiDiscrete2D = entry.build(params, self.grid, self.base,
                                                 couple_modulus=couple_modulus, **settings)

@@ -46,7 +46,7 @@ from .scheme import N_EXTENDED, LocalDiscretisation2D, LocalFields
 from .sparse import GAUGE_ROWS, darcy_matrix
 
 __all__ = ["LocalProblem2D", "NodalFields", "LINEAR_SOLVERS", "DEFAULT_SWELLING_PENALTY", "DEFAULT_REFRESH",
-           "C_CHANGE", "EQUILIBRIUM_SHIFT", "INITIAL_BAND", "REUSE_ASSEMBLY"]
+           "C_CHANGE", "EQUILIBRIUM_SHIFT", "INITIAL_BAND", "REUSE_ASSEMBLY", "FACTOR_PRECISIONS"]
 
 #: sparse LU factorisations of the Newton matrix: SuperLU (scipy, COLAMD ordering; the default)
 #: and MKL PARDISO (nested dissection; the optional package pypardiso, ``gelphase[pardiso]``)
@@ -66,41 +66,63 @@ REUSE_ASSEMBLY = True
 INITIAL_BAND = 0.5
 #: the c at which the Newton matrix of the equilibrium solves (c = 0) is factorised
 EQUILIBRIUM_SHIFT = 1e-4
+#: precisions of the step factorisations: "double" (float64, the default) or "single" (float32
+#: factors; the equilibrium factorisation stays in double precision)
+FACTOR_PRECISIONS = ("double", "single")
+_DTYPES = {"double": np.float64, "single": np.float32}
 
 
 class _SuperLU:
-    """SuperLU (COLAMD) factors of a sparse matrix."""
+    """SuperLU (COLAMD) factors of a sparse matrix, in the precision of ``dtype``."""
 
-    def __init__(self, matrix: Any):
+    def __init__(self, matrix: Any, dtype: Any = np.float64):
+        self._dtype = np.dtype(dtype)
         try:
-            self._lu = spla.splu(matrix.tocsc())
+            self._lu = spla.splu(matrix.tocsc().astype(self._dtype))
         except RuntimeError as err:  # SuperLU: "Factor is exactly singular"
             raise np.linalg.LinAlgError(str(err)) from err
 
     def solve(self, rhs: NDArray) -> NDArray:
-        return self._lu.solve(rhs)
+        return np.asarray(self._lu.solve(np.asarray(rhs, dtype=self._dtype)), dtype=float)
 
     def close(self) -> None:
         self._lu = None
 
 
 class _Pardiso:
-    """MKL PARDISO factors of a sparse matrix (real unsymmetric, nested-dissection ordering)."""
+    """MKL PARDISO factors of a sparse matrix (real unsymmetric, nested-dissection ordering), in
+    the precision of ``dtype`` (float32: PARDISO's single-precision mode, ``iparm(28) = 1``)."""
 
-    def __init__(self, matrix: Any):
+    def __init__(self, matrix: Any, dtype: Any = np.float64):
         import pypardiso
 
         from pypardiso.pardiso_wrapper import PyPardisoError
 
-        self._matrix = matrix.tocsr()
+        self._dtype = np.dtype(dtype)
+        self._matrix = matrix.tocsr().astype(self._dtype)
+        self._matrix.sort_indices()
         self._solver = pypardiso.PyPardisoSolver(mtype=11)
+        if self._dtype == np.float32:
+            # PARDISO's defaults for real unsymmetric matrices (nested dissection, scaling and
+            # matching, pivot perturbation 1e-6 in single precision) with single-precision factors
+            iparm = self._solver.iparm
+            iparm[0], iparm[1], iparm[9], iparm[10], iparm[12], iparm[27] = 1, 2, 6, 1, 1, 1
         try:
-            self._solver.factorize(self._matrix)
+            if self._dtype == np.float32:
+                self._solver.set_phase(12)
+                self._solver._call_pardiso(self._matrix, np.zeros(self._matrix.shape[0], dtype=self._dtype))
+            else:
+                self._solver.factorize(self._matrix)
         except PyPardisoError as err:  # e.g. a zero pivot
             raise np.linalg.LinAlgError(str(err)) from err
 
     def solve(self, rhs: NDArray) -> NDArray:
-        return np.asarray(self._solver.solve(self._matrix, rhs), dtype=float)
+        if self._dtype == np.float32:
+            self._solver.set_phase(33)
+            x = self._solver._call_pardiso(self._matrix, np.asarray(rhs, dtype=self._dtype))
+        else:
+            x = self._solver.solve(self._matrix, rhs)
+        return np.asarray(x, dtype=float)
 
     def close(self) -> None:
         self._solver.free_memory(everything=True)
@@ -125,6 +147,16 @@ def check_linear_solver(linear_solver: Any) -> str:
                 "pip install 'gelphase[pardiso]', or use linear_solver = 'superlu'"
             ) from None
     return linear_solver
+
+
+def check_factor_precision(factor_precision: Any) -> str:
+    """``factor_precision`` if it is one of :data:`FACTOR_PRECISIONS`, else ParameterError."""
+    if not isinstance(factor_precision, str) or factor_precision not in FACTOR_PRECISIONS:
+        raise ParameterError(
+            f"factor_precision = {factor_precision!r} is not a precision of the local scheme's "
+            f"factorisations: choose one of {FACTOR_PRECISIONS}"
+        )
+    return factor_precision
 
 
 @dataclass
@@ -179,6 +211,14 @@ class LocalProblem2D:
         The sparse LU (:data:`LINEAR_SOLVERS`). PARDISO factorises the 64 x 64 Newton matrix in
         3 s where SuperLU takes about 50 s (``benchmarks/RESULTS.md``); the two give the same run
         to the Newton tolerance, not bit for bit.
+    factor_precision : {"double", "single"}
+        Precision of the step factorisations (:data:`FACTOR_PRECISIONS`). They only precondition
+        GMRES, which solves the Newton systems in double precision, so single-precision factors
+        give the same run to the Newton tolerance (not bit for bit), with half the memory and, with
+        PARDISO on 64 x 64, 1.7 times faster factorisations and 4.5 times faster solves
+        (``benchmarks/RESULTS.md``). The equilibrium factorisation (``c = 0``) stays in double
+        precision: in single precision its nearly undetermined pressure modes spoil the correction
+        (measured: the initial-state solve of the benchmark case fails).
     """
 
     scheme = "local"
@@ -186,7 +226,8 @@ class LocalProblem2D:
     def __init__(self, params: Parameters | Mapping[str, Any], grid: ReferenceGrid, base: str, *,
                  couple_modulus: float = DEFAULT_COUPLE_MODULUS,
                  swelling_penalty: float = DEFAULT_SWELLING_PENALTY,
-                 refresh: int = DEFAULT_REFRESH, linear_solver: str = "superlu"):
+                 refresh: int = DEFAULT_REFRESH, linear_solver: str = "superlu",
+                 factor_precision: str = "double"):
         if isinstance(refresh, bool) or not isinstance(refresh, (int, np.integer)) or refresh < 1:
             raise ParameterError(f"refresh = {refresh!r} is out of range: an integer >= 1")
         self.local = LocalDiscretisation2D(params, grid, base, couple_modulus=couple_modulus,
@@ -196,6 +237,7 @@ class LocalProblem2D:
             setattr(self, name, getattr(self.local, name))
         self.refresh = int(refresh)
         self.linear_solver = check_linear_solver(linear_solver)
+        self.factor_precision = check_factor_precision(factor_precision)
         n1, n2 = self.shape
         self._diagonal_modes = n1 % 3 == 0 and n2 % 3 == 0
         self._factors = {"step": _Factor(), "equilibrium": _Factor()}
@@ -210,8 +252,9 @@ class LocalProblem2D:
 
     @property
     def settings(self) -> dict[str, Any]:
-        """The scheme's own settings: ``swelling_penalty`` and ``linear_solver``."""
-        return {"swelling_penalty": float(self.swelling_penalty), "linear_solver": self.linear_solver}
+        """The scheme's own settings: ``swelling_penalty``, ``linear_solver``, ``factor_precision``."""
+        return {"swelling_penalty": float(self.swelling_penalty), "linear_solver": self.linear_solver,
+                "factor_precision": self.factor_precision}
 
     # ------------------------------------------------------------------ fields
     def fields(self, u1: NDArray, u2: NDArray) -> NodalFields:
@@ -292,8 +335,9 @@ class LocalProblem2D:
         if slot.lu is not None:
             slot.lu.close()
             slot.lu = None
+        dtype = np.float64 if slot is self._factors["equilibrium"] else _DTYPES[self.factor_precision]
         try:
-            slot.lu = _FACTORISATIONS[self.linear_solver](matrix)
+            slot.lu = _FACTORISATIONS[self.linear_solver](matrix, dtype)
         except np.linalg.LinAlgError as err:
             raise np.linalg.LinAlgError(f"the local Newton matrix is singular at c = {c!r} ({err})") from err
         slot.c = float(c)
