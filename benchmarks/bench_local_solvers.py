@@ -21,8 +21,9 @@ refactorising after a change of c alone from the assembled matrix (``REUSE_ASSEM
 and with a new assembly at the current iterate: counts, wall time, largest difference of phi.
 
 Part 5 (``--parts 5``): PARDISO alone on larger grids (``--sizes 64 128``), the state of part 1:
-assembly, first factorisation (with the ordering), refactorisation with the same pattern and one
-solve (best of 3), the per-call costs of a step of a run.
+assembly, then with double and with single precision factors the first factorisation (with the
+ordering), a refactorisation that keeps the ordering (same pattern) and one solve (best of 3):
+the per-call costs of a step of a run.
 
 Part 6 (``--parts 6 --state RUN.nc``): the Newton matrix at the last state of a local-scheme run
 (``bench_local_scheme_run.py --output``; the history chosen so that the state solves the step of
@@ -154,9 +155,10 @@ def part4(n: int, t_end: float) -> None:
 
 
 def part5(sizes) -> None:
-    print("part 5: PARDISO on the local Newton matrix at a random state, c = 1 (solve: best of 3)")
-    print(f"{'N':>4} {'unknowns':>9} {'nnz':>9} {'assembly':>9} {'factorise':>10} {'refactorise':>12} "
-          f"{'solve':>7}")
+    print("part 5: PARDISO on the local Newton matrix at a random state, c = 1, double and single "
+          "precision factors (solve: best of 3)")
+    print(f"{'N':>4} {'unknowns':>9} {'nnz':>9} {'assembly':>9} {'precision':>9} {'factorise':>10} "
+          f"{'refactorise':>12} {'solve':>7}")
     for n in sizes:
         problem = LocalProblem2D(PARAMS, ReferenceGrid(0.5 * n, 0.5 * n, n, n, ell=PARAMS["ell"]),
                                  "isotropic")
@@ -164,25 +166,24 @@ def part5(sizes) -> None:
         t0 = time.perf_counter()
         M = problem.local.newton_matrix(w, b, 1.0, gauge=True).tocsr()
         t_asm = time.perf_counter() - t0
-        import pypardiso
-
-        solver = pypardiso.PyPardisoSolver(mtype=11)
-        t0 = time.perf_counter()
-        solver.factorize(M)
-        t_first = time.perf_counter() - t0
-        solver.set_phase(22)  # numerical factorisation with the analysis kept
-        t0 = time.perf_counter()
-        solver._call_pardiso(M, np.zeros(M.shape[0]))
-        t_re = time.perf_counter() - t0
         rhs = np.random.default_rng(1).standard_normal(M.shape[0])
-        t_solve = np.inf
-        for _ in range(3):
+        for precision, dtype in (("double", np.float64), ("single", np.float32)):
             t0 = time.perf_counter()
-            solver.solve(M, rhs)
-            t_solve = min(t_solve, time.perf_counter() - t0)
-        solver.free_memory(everything=True)
-        print(f"{n:4d} {M.shape[0]:9d} {M.nnz:9d} {t_asm:8.2f}s {t_first:9.2f}s {t_re:11.2f}s "
-              f"{t_solve:6.3f}s", flush=True)
+            lu = _FACTORISATIONS["pardiso"](M, dtype)
+            t_first = time.perf_counter() - t0
+            solver, A = lu._solver, lu._matrix
+            solver.set_phase(22)  # numerical factorisation with the analysis kept
+            t0 = time.perf_counter()
+            solver._call_pardiso(A, np.zeros(A.shape[0], dtype=dtype))
+            t_re = time.perf_counter() - t0
+            t_solve = np.inf
+            for _ in range(3):
+                t0 = time.perf_counter()
+                lu.solve(rhs)
+                t_solve = min(t_solve, time.perf_counter() - t0)
+            lu.close()
+            print(f"{n:4d} {M.shape[0]:9d} {M.nnz:9d} {t_asm:8.2f}s {precision:>9} {t_first:9.2f}s "
+                  f"{t_re:11.2f}s {t_solve:6.3f}s", flush=True)
 
 
 def part6(path: str) -> None:
