@@ -225,6 +225,7 @@ def test_a_singular_factorisation_fails_the_run_with_its_reason(monkeypatch):
     with pytest.raises(SimulationError, match="the preconditioner's factorisation met a singular Newton matrix") as info:
         simulate(PARAMS, **CELL, t_end=5.0, scheme="local", progress=False)
     assert info.value.dataset.sizes["time"] == 1  # the initial state was kept
+    assert info.value.dataset.attrs["stats_factorizations"] >= 1  # the initial state's, reported
 
 
 def test_initial_equilibrium_of_a_case_that_once_failed():

@@ -558,9 +558,11 @@ class Simulation2D:
                     self._checkpoint(run, k + 1, integ)
                     last_checkpoint = now
         except IntegrationError as exc:
+            integ.stats.factorizations = self.disc.factorisations
             raise self._fail(run, integ.stats.as_dict(), tmpdir, exc.t, exc.h, exc.reason,
                              str(exc), observers) from exc
         except ObserverError as exc:
+            integ.stats.factorizations = self.disc.factorisations
             cause = exc if exc.__cause__ is None else exc.__cause__
             raise self._fail(run, integ.stats.as_dict(), tmpdir, exc.t, integ.step_size,
                              f"observer {exc.observer!r} {exc.reason}", str(exc), observers,
