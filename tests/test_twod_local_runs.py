@@ -238,3 +238,35 @@ def test_initial_equilibrium_of_a_case_that_once_failed():
     assert np.max(np.abs(z[..., 3])) < 1e-2
     w = np.moveaxis(z[..., 1:], -1, 0)
     assert np.max(np.abs(sim.disc.residual(w, z[..., 0], 0.0)[0])) < 1e-11 * sim.disc.J_mean
+
+
+def test_equilibrium_solves_hold_the_pressure_modes_the_swelling_hardly_sees():
+    """A stripe state (X1-independent) has pressure modes that its nodal swelling hardly sees. At
+    c = 0 exactly, a 1e-10 inconsistency of the target swelling there has no nearby equilibrium
+    (a 64 x 64 run's output solve once failed this way, its pressure's Nyquist mode grown to 7);
+    at the local scheme's equilibrium shift the solve converges with the pressure nearly
+    unchanged."""
+    from gelphase.twod.integrator import ConsistencyError, KrylovStats, consistent_state
+    from gelphase.twod.local.problem import EQUILIBRIUM_SHIFT
+
+    sim = Simulation2D({**PARAMS, "ell": 0.0}, L=(8.0, 8.0), dx=0.5, t_end=1.0, scheme="local")
+    disc = sim.disc
+    assert disc.equilibrium_shift == EQUILIBRIUM_SHIFT
+    _, X2 = disc.grid.coordinates()
+    J = disc.J_mean * (1 + 0.3 * np.tanh(3 * np.cos(2 * np.pi * X2 / disc.grid.L2)))
+    J = disc.representable(J - J.mean() + disc.J_mean)
+    w = consistent_state(disc, J)
+    target = disc.fields(w[0], w[1]).J + 1e-10 * np.random.default_rng(0).standard_normal(J.shape)
+    target += disc.J_mean - target.mean()
+    stats = KrylovStats()
+    w2 = consistent_state(disc, target, w, stats=stats)
+    assert np.max(np.abs(w2[2] - w[2])) < 1e-3 * np.ptp(w[2])
+    assert stats.newton_iterations <= 3
+    J2 = disc.fields(w2[0], w2[1]).J  # the swelling an implicit Euler step of 1e-4 after the target
+    np.testing.assert_allclose(J2, target + EQUILIBRIUM_SHIFT * disc.darcy(*w2), rtol=0, atol=1e-11)
+    disc.equilibrium_shift = 0.0
+    try:
+        w0 = consistent_state(disc, target, w)
+    except ConsistencyError:
+        return
+    assert np.max(np.abs(w0[2] - w[2])) > 100 * np.max(np.abs(w2[2] - w[2]))

@@ -145,6 +145,9 @@ class Discretisation2D:
     scheme = "spectral"
     #: matrix factorisations made (none: the preconditioner is a Fourier-space inverse)
     factorisations = 0
+    #: step coefficient of the equilibrium solves (exactly 0 here: the projection removes the
+    #: modes no derivative sees; :func:`~gelphase.twod.integrator.consistent_state`)
+    equilibrium_shift = 0.0
 
     def __init__(self, params: Parameters | Mapping[str, Any], grid: ReferenceGrid, base: str,
                  *, couple_modulus: float = DEFAULT_COUPLE_MODULUS):

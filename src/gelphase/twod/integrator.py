@@ -102,6 +102,12 @@ def consistent_state(
     """Displacement and pore pressure ``w = (u1, u2, p)`` in mechanical equilibrium with
     ``P J(u) = P J_target`` (``c = 0``), by damped Newton-Krylov from ``w0`` (default 0).
 
+    A scheme with ``disc.equilibrium_shift = eps > 0`` (the local scheme) is put in equilibrium
+    with ``P J(u) = P J_target + eps Darcy(u, p)`` instead: the swelling an implicit Euler step of
+    size ``eps`` after ``J_target``. On the pressure modes that its nodal swelling hardly sees the
+    ``c = 0`` problem is nearly singular and a round-off inconsistency of ``J_target`` there makes
+    a pressure of any size; the Darcy term fixes them (``docs/model2d.md`` section 11).
+
     Converged when the swelling residual is below ``1e-12 J_mean`` and the force residual below
     ``1e-10`` times the stress scale per grid spacing (round-off of the stress divergence).
     ``J_target`` must have the cell's mean swelling. Raises :class:`ConsistencyError` when Newton
@@ -113,7 +119,8 @@ def consistent_state(
     tol_J = CONSISTENT_J_TOL * disc.J_mean
     tol_u = CONSISTENT_FORCE_TOL * weights[0, 0, 0] / weights[2, 0, 0]
     disc.adapt_preconditioner(disc.fields(w[0], w[1]))
-    r = disc.residual(w, b, 0.0)
+    eps = float(disc.equilibrium_shift)
+    r = disc.residual(w, b, eps)
 
     def merit(res: NDArray) -> float:
         return max(float(np.max(np.abs(res[0]))) / tol_J, float(np.max(np.abs(res[1:]))) / tol_u)
@@ -123,7 +130,7 @@ def consistent_state(
         if m <= 1.0:
             return w
         try:
-            res = gmres(lambda v: disc.jvp(w, v, b, 0.0), -r, lambda x: disc.precondition(x, 0.0),
+            res = gmres(lambda v: disc.jvp(w, v, b, eps), -r, lambda x: disc.precondition(x, 0.0),
                         weights, rtol=CONSISTENT_KRYLOV_RTOL, maxiter=3 * KRYLOV_MAXITER)
         except np.linalg.LinAlgError as exc:
             raise ConsistencyError(f"the preconditioner met a singular Newton matrix ({exc})") from exc
@@ -135,7 +142,7 @@ def consistent_state(
             trial = w + step * res.x
             s = disc.fields(trial[0], trial[1])
             if disc.admissible(s):
-                r_trial = disc.residual(trial, b, 0.0)
+                r_trial = disc.residual(trial, b, eps)
                 m_trial = merit(r_trial)
                 if np.isfinite(m_trial) and (m_trial < m or m_trial <= 1.0):
                     break

@@ -38,11 +38,14 @@ class SemiDiscrete2D(Protocol):
 
     ``scheme`` its registry name; ``settings`` its own settings (recorded in the run's
     configuration and attributes); ``factorisations`` the count of matrix factorisations made so
-    far (0 for a scheme that makes none). ``checkpoint_state``/``restore_state`` carry whatever
+    far (0 for a scheme that makes none); ``equilibrium_shift`` the step coefficient of its
+    equilibrium solves (0: exact mechanical equilibrium at the target swelling,
+    :func:`~gelphase.twod.integrator.consistent_state`). ``checkpoint_state``/``restore_state`` carry whatever
     the scheme's preconditioner needs for a bit-identical resume."""
 
     scheme: str
     factorisations: int
+    equilibrium_shift: float
 
     @property
     def shape(self) -> tuple[int, int]: ...

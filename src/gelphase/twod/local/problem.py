@@ -15,9 +15,14 @@ refactorised at the new ``c``: the residual is affine in ``c``, so the matrix at
 assembly plus ``(c' - c)`` times the derivative of the Darcy term
 (:func:`~gelphase.twod.local.sparse.darcy_matrix`, cheap), and no new assembly is needed
 (:data:`REUSE_ASSEMBLY`).
-Equilibrium solves (``c = 0``: the initial state and the outputs) keep their own factorisation,
-made at the small shift :data:`EQUILIBRIUM_SHIFT` because at ``c = 0`` the pressure modes that the
-nodal swelling does not see are undetermined. Each factorisation is a deterministic function of the
+Equilibrium solves (the initial state and the outputs) keep their own factorisation. They are
+solved, and factorised, at the small step coefficient :data:`EQUILIBRIUM_SHIFT` rather than at
+``c = 0`` (:func:`~gelphase.twod.integrator.consistent_state`): at ``c = 0`` the pressure modes
+that the nodal swelling does not see, or hardly sees, are undetermined or nearly so, and a
+round-off inconsistency of the interpolated swelling there became a pressure of any size (the
+Nyquist mode of a stripe state grew to 7 over five outputs and the output solve then failed,
+``benchmarks/RESULTS.md``). The equilibrium is then that of an implicit Euler step of size
+``1e-4`` after the target swelling. Each factorisation is a deterministic function of the
 state, history and ``c`` it was made at; those are part of the run's checkpoint
 (:meth:`LocalProblem2D.checkpoint_state`), so a resumed run rebuilds the same factors and
 continues bit-identically.
@@ -222,6 +227,8 @@ class LocalProblem2D:
     """
 
     scheme = "local"
+    #: the step coefficient of its equilibrium solves (initial state, outputs): :data:`EQUILIBRIUM_SHIFT`
+    equilibrium_shift = EQUILIBRIUM_SHIFT
 
     def __init__(self, params: Parameters | Mapping[str, Any], grid: ReferenceGrid, base: str, *,
                  couple_modulus: float = DEFAULT_COUPLE_MODULUS,
