@@ -423,3 +423,25 @@ def test_darcy_matrix_is_the_coefficient_of_c():
         D = darcy_matrix(disc, w, gauge=gauge)
         assert abs(D).max() > 0.1 * abs(M2 - M1).max() / 2.2
         assert abs(M1 + 2.2 * D - M2).max() <= 1e-12 * abs(M2).max()
+
+
+def test_difference_quotient_assembly_is_the_newton_matrix_to_1e_7():
+    """The preconditioner's assembly by difference quotients of the real residual: every entry
+    within 1e-6 of its row's largest (measured 9e-8 on a separated 64 x 64 state), those where
+    the derivative is exactly zero below 1e-7 of it, and a bad choice is named."""
+    from gelphase.twod.local.sparse import newton_matrix
+
+    disc = _disc(LAWS[1], "confined", ell=1.3, eta=0.7, shape=(16, 14), L=(12.0, 9.0))
+    w, _ = _random_state(disc, seed=4)
+    b = disc.fields(w[0], w[1]).Jn
+    exact = disc.newton_matrix(w, b, 0.7)
+    approx = disc.newton_matrix(w, b, 0.7, derivative="difference")
+    scale = abs(exact).max(axis=1).toarray()
+    assert abs(exact - approx).multiply(1.0 / scale).max() < 1e-6
+    assert abs(exact - approx).max() > 0.0  # not the complex step again
+    pattern = exact.copy()
+    pattern.data[:] = 1.0
+    outside = abs(approx) - abs(approx).multiply(pattern)  # where the derivative is exactly 0
+    assert outside.multiply(1.0 / scale).max() < 1e-7
+    with pytest.raises(ValueError, match=r"derivative = 'central': choose one of \('complex-step', 'difference'\)"):
+        newton_matrix(disc, w, b, 0.7, derivative="central")

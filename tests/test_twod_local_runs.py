@@ -270,3 +270,26 @@ def test_equilibrium_solves_hold_the_pressure_modes_the_swelling_hardly_sees():
     except ConsistencyError:
         return
     assert np.max(np.abs(w0[2] - w[2])) > 100 * np.max(np.abs(w2[2] - w[2]))
+
+
+@pytest.mark.parametrize("scheme", ["local", "spectral"])
+def test_equilibrium_takes_the_cell_mean_of_a_target_off_it_by_round_off(scheme):
+    """Sum J_i(u) is the cell volume for every displacement, so a target whose mean is off by the
+    round-off of its transforms left a residual at the gauge node that no correction removes (a
+    48 x 48 initial state failed at 1.24 tolerances, the target's sum off by 3e-12); the solve
+    gives the target the cell's mean, and a target farther off is an error that says why."""
+    from gelphase.twod.integrator import TARGET_MEAN_RTOL, ConsistencyError, consistent_state
+
+    sim = Simulation2D({**PARAMS, "ell": 0.0}, L=(6.0, 6.0), dx=0.5, t_end=1.0, scheme=scheme)
+    disc = sim.disc
+    rng = np.random.default_rng(1)
+    J = disc.representable(disc.J_mean * (1 + 1e-2 * rng.standard_normal(disc.shape)))
+    J += disc.J_mean - J.mean()
+    off = J + 1e-12 * disc.J_mean  # a sum off by 1.4e-10 on 144 points: above tol_J = 2.5e-12
+    w = consistent_state(disc, off)
+    Jw = disc.fields(w[0], w[1]).J
+    assert abs(Jw.mean() - disc.J_mean) <= 1e-14 * disc.J_mean
+    assert np.max(np.abs(disc.project(Jw) - disc.project(J))) < 1e-6 * disc.J_mean
+    with pytest.raises(ConsistencyError, match=r"is not the cell's mean swelling .* no displacement "
+                                               r"of the periodic cell changes its volume"):
+        consistent_state(disc, J + 10 * TARGET_MEAN_RTOL * disc.J_mean)

@@ -56,6 +56,9 @@ CONSISTENT_KRYLOV_RTOL = 1e-8
 #: and grid spacing
 CONSISTENT_J_TOL = 1e-12
 CONSISTENT_FORCE_TOL = 1e-10
+#: a target swelling whose mean is within this (relative) of the cell's is given the cell's mean
+#: exactly (round-off of its transforms); farther off it is a ConsistencyError
+TARGET_MEAN_RTOL = 1e-9
 #: the Newton contraction rate carried into a step is at least this (a first iterate is
 #: accepted only when its correction is below newton_tol / rate)
 MIN_CARRIED_RATE = 0.2
@@ -110,11 +113,24 @@ def consistent_state(
 
     Converged when the swelling residual is below ``1e-12 J_mean`` and the force residual below
     ``1e-10`` times the stress scale per grid spacing (round-off of the stress divergence).
-    ``J_target`` must have the cell's mean swelling. Raises :class:`ConsistencyError` when Newton
-    does not converge.
+    ``J_target`` must have the cell's mean swelling (to :data:`TARGET_MEAN_RTOL`; the difference,
+    round-off of its transforms, is removed). Raises :class:`ConsistencyError` when the mean is
+    farther off or Newton does not converge.
     """
     b = disc.project(np.asarray(J_target, dtype=float))
     w = np.zeros((3,) + disc.shape) if w0 is None else np.array(w0, dtype=float)
+    # the swelling's sum is the cell volume for every displacement: a target off it by the
+    # round-off of its transforms (3e-12 summed over 48 x 48 points) is a residual no Newton
+    # correction removes, at the gauge node; give the target the discrete cell mean exactly
+    cell_mean = float(np.mean(disc.fields(np.zeros(disc.shape), np.zeros(disc.shape)).J))
+    offset = cell_mean - float(np.mean(b))
+    if not abs(offset) <= TARGET_MEAN_RTOL * cell_mean:
+        raise ConsistencyError(
+            f"the target swelling's mean {cell_mean - offset!r} is not the cell's mean swelling "
+            f"{cell_mean!r} (relative difference {abs(offset) / cell_mean:.1e}, more than "
+            f"{TARGET_MEAN_RTOL:g}): no displacement of the periodic cell changes its volume"
+        )
+    b = b + offset
     weights = _weights(disc)
     tol_J = CONSISTENT_J_TOL * disc.J_mean
     tol_u = CONSISTENT_FORCE_TOL * weights[0, 0, 0] / weights[2, 0, 0]

@@ -6,8 +6,9 @@ state solves and the observers use: the state per node is ``(J_i, u1, u2, p)`` w
 swelling :math:`J_i` as the differential variable (``docs/model2d.md`` section 11).
 
 **Preconditioner.** GMRES is preconditioned by a sparse LU factorisation of the scheme's extended
-Newton matrix (:func:`~gelphase.twod.local.sparse.newton_matrix`, gauged), which is the exact
-inverse where it was factorised. A factorisation is kept and reused while the step coefficient
+Newton matrix (:func:`~gelphase.twod.local.sparse.newton_matrix`, gauged, assembled by difference
+quotients, :data:`ASSEMBLY_DERIVATIVE`), which is the inverse where it was factorised to about
+1e-7. A factorisation is kept and reused while the step coefficient
 ``c`` stays within :data:`C_CHANGE` (relative) of the one it was made at and the previous GMRES
 solve needed at most ``refresh`` iterations. After a solve that needed more, the matrix is
 assembled again at the current Newton iterate. When only ``c`` has moved, the assembled matrix is
@@ -51,7 +52,8 @@ from .scheme import N_EXTENDED, LocalDiscretisation2D, LocalFields
 from .sparse import GAUGE_ROWS, darcy_matrix
 
 __all__ = ["LocalProblem2D", "NodalFields", "LINEAR_SOLVERS", "DEFAULT_SWELLING_PENALTY", "DEFAULT_REFRESH",
-           "C_CHANGE", "EQUILIBRIUM_SHIFT", "INITIAL_BAND", "REUSE_ASSEMBLY", "FACTOR_PRECISIONS"]
+           "C_CHANGE", "EQUILIBRIUM_SHIFT", "INITIAL_BAND", "REUSE_ASSEMBLY", "FACTOR_PRECISIONS",
+           "ASSEMBLY_DERIVATIVE"]
 
 #: sparse LU factorisations of the Newton matrix: SuperLU (scipy, COLAMD ordering; the default)
 #: and MKL PARDISO (nested dissection; the optional package pypardiso, ``gelphase[pardiso]``)
@@ -67,6 +69,10 @@ C_CHANGE = 0.3
 #: a change of c alone refactorises the assembled matrix at the new c (the residual is affine in
 #: c) instead of assembling it again at the current iterate; False: assemble again (measurement)
 REUSE_ASSEMBLY = True
+#: how the preconditioner's Newton matrix is assembled (:data:`gelphase.twod.local.sparse.DERIVATIVES`):
+#: difference quotients of the real residual, about 2-3 times cheaper than the complex step and
+#: within 1e-7 of it relative to each row (a preconditioner needs no more)
+ASSEMBLY_DERIVATIVE = "difference"
 #: initial swelling fields keep the wavenumbers below this fraction of Nyquist on each axis
 INITIAL_BAND = 0.5
 #: the c at which the Newton matrix of the equilibrium solves (c = 0) is factorised
@@ -331,7 +337,7 @@ class LocalProblem2D:
             self._current = None
 
     def _assemble(self, slot: _Factor, w: NDArray, b: NDArray, c: float) -> None:
-        slot.matrix = self.local.newton_matrix(w, b, c, gauge=True)
+        slot.matrix = self.local.newton_matrix(w, b, c, gauge=True, derivative=ASSEMBLY_DERIVATIVE)
         slot.c_matrix = darcy_matrix(self.local, w, gauge=True)
         slot.w, slot.b, slot.c_assembled = np.array(w, dtype=float), np.array(b, dtype=float), float(c)
 

@@ -29,7 +29,7 @@ from scipy.sparse.linalg import splu
 from .scheme import COMPLEX_STEP, FIELD_REACH, N_EXTENDED, REACH
 
 __all__ = ["colour_period", "newton_matrix", "darcy_matrix", "newton_correction", "GAUGE_ROWS",
-           "PIVOT_RATIO", "DARCY_REACH"]
+           "PIVOT_RATIO", "DARCY_REACH", "DERIVATIVES", "DIFFERENCE_STEP"]
 
 #: (equation, unknown) pinned at node 0 in the gauged matrix: r_J -> p, r_u1 -> u1, r_u2 -> u2
 GAUGE_ROWS = ((0, 2), (1, 0), (2, 1))
@@ -39,6 +39,10 @@ PIVOT_RATIO = 1e-12
 #: the Darcy term at a node depends on the displacement and pressure of its neighbours only
 #: (the triangles around it)
 DARCY_REACH = 1
+#: how :func:`newton_matrix` differentiates: complex step (exact) or difference quotients
+DERIVATIVES = ("complex-step", "difference")
+#: relative step of the difference quotients (square root of the float64 epsilon)
+DIFFERENCE_STEP = float(np.sqrt(np.finfo(float).eps))
 
 
 def colour_period(n: int, reach: int = REACH) -> int:
@@ -75,20 +79,36 @@ def _colours(n1: int, n2: int, reach: int):
             yield c1, s1, c2, s2, seen, np.where(seen, own1[:, None] * n2 + own2[None, :], -1)
 
 
-def newton_matrix(disc, w, b, c, *, gauge: bool = True) -> sp.csr_matrix:
-    """The Newton matrix of the extended system at ``disc.extend(w)`` (CSR, size ``9 N``)."""
+def newton_matrix(disc, w, b, c, *, gauge: bool = True, derivative: str = "complex-step") -> sp.csr_matrix:
+    """The Newton matrix of the extended system at ``disc.extend(w)`` (CSR, size ``9 N``).
+
+    ``derivative``: ``"complex-step"`` (exact to round-off; the default) or ``"difference"``,
+    one-sided difference quotients of the real residual with the step ``sqrt(eps) (1 + max|W_f|)``
+    per field: about half the cost (real instead of complex arithmetic), entries to about 1e-7
+    relative, enough for a preconditioner (:data:`DERIVATIVES`)."""
+    if derivative not in DERIVATIVES:
+        raise ValueError(f"derivative = {derivative!r}: choose one of {DERIVATIVES}")
     W0 = disc.extend(w)
-    b = np.asarray(b, dtype=complex)
     n1, n2 = disc.shape
     N = n1 * n2
-    h = COMPLEX_STEP
+    if derivative == "complex-step":
+        b = np.asarray(b, dtype=complex)
+        h = COMPLEX_STEP
+    else:
+        b = np.asarray(b, dtype=float)
+        R0 = disc.extended_residual(W0, b, c)
     rows, cols, vals = [], [], []
     node = np.arange(N).reshape(n1, n2)
     for f in range(N_EXTENDED):
+        if derivative == "difference":
+            h = DIFFERENCE_STEP * (1.0 + float(np.max(np.abs(W0[f]))))
         for c1, s1, c2, s2, seen, col_node in _colours(n1, n2, FIELD_REACH[f]):
             V = np.zeros((N_EXTENDED, n1, n2))
             V[f, c1::s1, c2::s2] = 1.0
-            D = disc.extended_residual(W0 + (1j * h) * V, b, c).imag / h
+            if derivative == "complex-step":
+                D = disc.extended_residual(W0 + (1j * h) * V, b, c).imag / h
+            else:
+                D = (disc.extended_residual(W0 + h * V, b, c) - R0) / h
             for e in range(N_EXTENDED):
                 block = D[e]
                 nz = seen & (block != 0.0)
