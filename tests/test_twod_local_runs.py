@@ -93,7 +93,7 @@ def test_single_precision_factors_give_the_run_to_the_newton_tolerance(linear_so
     np.testing.assert_allclose(b.free_energy.values, a.free_energy.values, rtol=1e-8)
     assert abs(b.attrs["stats_steps"] - a.attrs["stats_steps"]) <= 0.05 * a.attrs["stats_steps"]
     with pytest.raises(ParameterError, match=r"^factor_precision = 'half' is not a precision of the "
-                                             r"local scheme's factorisations: choose one of \('double', 'single'\)$"):
+                                             r"local scheme's factorisations: choose one of \('single', 'double'\)$"):
         Simulation2D(PARAMS, **CELL, t_end=1.0, scheme="local", factor_precision="half")
     with pytest.raises(ParameterError, match=r"^factor_precision = 'single' is a setting of the local scheme"):
         Simulation2D(PARAMS, **CELL, t_end=1.0, factor_precision="single")
@@ -109,10 +109,10 @@ def test_local_scheme_in_run_files(tmp_path):
     kwargs = cfg.simulation_kwargs()
     assert kwargs["scheme"] == "local" and kwargs["swelling_penalty"] == 0.3
     assert kwargs["linear_solver"] == "superlu"
-    kwargs = config('scheme = "local"\nfactor_precision = "single"').simulation_kwargs()
-    assert kwargs["factor_precision"] == "single"
-    with pytest.raises(ParameterError, match=r"\[grid\] factor_precision = 'single' is a setting of the local scheme"):
-        config('factor_precision = "single"')
+    kwargs = config('scheme = "local"\nfactor_precision = "double"').simulation_kwargs()
+    assert kwargs["factor_precision"] == "double"
+    with pytest.raises(ParameterError, match=r"\[grid\] factor_precision = 'double' is a setting of the local scheme"):
+        config('factor_precision = "double"')
     with pytest.raises(ParameterError, match=r"\[grid\] linear_solver = 'superlu' is a setting of the local scheme"):
         config('linear_solver = "superlu"')
     with pytest.raises(ParameterError, match=r"\[grid\] scheme = 'fem' is not a 2D discretisation"):

@@ -114,7 +114,7 @@ class GridConfig(_Strict):
     linear_solver: Any = Field(None, description="2D local scheme only: its sparse LU, 'superlu' "
                                "(default) or 'pardiso'")
     factor_precision: Any = Field(None, description="2D local scheme only: precision of its step "
-                                  "factorisations, 'double' (default) or 'single'")
+                                  "factorisations, 'single' (default) or 'double'")
 
     @field_validator("L", mode="before")
     @classmethod

@@ -157,4 +157,4 @@ register_scheme(Scheme2D(
 register_scheme(Scheme2D(
     "local", "P1 finite elements, preconditioned by sparse LU factorisations (docs/model2d.md section 11)",
     LocalProblem2D, {"swelling_penalty": DEFAULT_SWELLING_PENALTY, "linear_solver": "superlu",
-                     "factor_precision": "double"}))
+                     "factor_precision": "single"}))

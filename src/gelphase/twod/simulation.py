@@ -206,9 +206,9 @@ class Simulation2D:
     linear_solver : {"superlu", "pardiso"}, optional
         The sparse LU of the local scheme (default ``"superlu"``; ``"pardiso"`` needs the optional
         package pypardiso); not a setting of the spectral scheme.
-    factor_precision : {"double", "single"}, optional
-        Precision of the local scheme's step factorisations (default ``"double"``; ``"single"``:
-        float32 factors, the same run to the Newton tolerance and faster,
+    factor_precision : {"single", "double"}, optional
+        Precision of the local scheme's step factorisations (default ``"single"``: float32
+        factors, the same run as ``"double"`` to the Newton tolerance and faster,
         :class:`~gelphase.twod.local.problem.LocalProblem2D`); not a setting of the spectral scheme.
     """
 

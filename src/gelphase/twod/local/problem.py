@@ -77,9 +77,9 @@ ASSEMBLY_DERIVATIVE = "difference"
 INITIAL_BAND = 0.5
 #: the c at which the Newton matrix of the equilibrium solves (c = 0) is factorised
 EQUILIBRIUM_SHIFT = 1e-4
-#: precisions of the step factorisations: "double" (float64, the default) or "single" (float32
-#: factors; the equilibrium factorisation stays in double precision)
-FACTOR_PRECISIONS = ("double", "single")
+#: precisions of the step factorisations: "single" (float32 factors, the default) or "double"
+#: (float64); the equilibrium factorisation is always in double precision
+FACTOR_PRECISIONS = ("single", "double")
 _DTYPES = {"double": np.float64, "single": np.float32}
 
 
@@ -222,8 +222,9 @@ class LocalProblem2D:
         The sparse LU (:data:`LINEAR_SOLVERS`). PARDISO factorises the 64 x 64 Newton matrix in
         3 s where SuperLU takes about 50 s (``benchmarks/RESULTS.md``); the two give the same run
         to the Newton tolerance, not bit for bit.
-    factor_precision : {"double", "single"}
-        Precision of the step factorisations (:data:`FACTOR_PRECISIONS`). They only precondition
+    factor_precision : {"single", "double"}
+        Precision of the step factorisations (:data:`FACTOR_PRECISIONS`; default ``"single"``,
+        ``"double"`` reproduces runs made before it was the default). They only precondition
         GMRES, which solves the Newton systems in double precision, so single-precision factors
         give the same run to the Newton tolerance (not bit for bit), with half the memory and, with
         PARDISO on 64 x 64, 1.7 times faster factorisations and 4.5 times faster solves
@@ -240,7 +241,7 @@ class LocalProblem2D:
                  couple_modulus: float = DEFAULT_COUPLE_MODULUS,
                  swelling_penalty: float = DEFAULT_SWELLING_PENALTY,
                  refresh: int = DEFAULT_REFRESH, linear_solver: str = "superlu",
-                 factor_precision: str = "double"):
+                 factor_precision: str = "single"):
         if isinstance(refresh, bool) or not isinstance(refresh, (int, np.integer)) or refresh < 1:
             raise ParameterError(f"refresh = {refresh!r} is out of range: an integer >= 1")
         self.local = LocalDiscretisation2D(params, grid, base, couple_modulus=couple_modulus,
