@@ -75,7 +75,8 @@ REUSE_ASSEMBLY = True
 ASSEMBLY_DERIVATIVE = "difference"
 #: initial swelling fields keep the wavenumbers below this fraction of Nyquist on each axis
 INITIAL_BAND = 0.5
-#: the c at which the Newton matrix of the equilibrium solves (c = 0) is factorised
+#: the step coefficient of the equilibrium solves (initial state, outputs), at which they are solved
+#: and their Newton matrix factorised (``precondition(x, 0.0)`` selects that factorisation)
 EQUILIBRIUM_SHIFT = 1e-4
 #: precisions of the step factorisations: "single" (float32 factors, the default) or "double"
 #: (float64); the equilibrium factorisation is always in double precision
