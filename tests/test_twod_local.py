@@ -445,3 +445,36 @@ def test_difference_quotient_assembly_is_the_newton_matrix_to_1e_7():
     assert outside.multiply(1.0 / scale).max() < 1e-7
     with pytest.raises(ValueError, match=r"derivative = 'central': choose one of \('complex-step', 'difference'\)"):
         newton_matrix(disc, w, b, 0.7, derivative="central")
+
+
+@pytest.mark.parametrize("law, base, ell, eta", [(LAWS[1], "confined", 1.3, 0.7),
+                                                 (LAWS[0], "isotropic", 0.0, 0.0),
+                                                 (LAWS[0], "isotropic", 2.0, 0.7)])
+def test_newton_pattern_holds_every_matrix_of_the_scheme(law, base, ell, eta):
+    """The fixed pattern (stencils measured on a small copy; 24 x 20 grid here, so a copy of
+    16 x 16) holds the gauged Newton matrix of any state: assembled in it, both derivatives and the
+    Darcy coefficient equal the plain assembly entry by entry, and the homogeneous state, whose
+    matrix has fewer nonzeros, has the same pattern as a random one."""
+    from gelphase.twod.local.sparse import NewtonPattern, darcy_matrix, newton_matrix
+
+    disc = _disc(law, base, ell=ell, eta=eta, shape=(24, 20), L=(15.0, 12.0), beta=0.1)
+    pattern = NewtonPattern(disc)
+    w, rng = _random_state(disc, seed=7)
+    b = disc.fields(w[0], w[1]).Jn * (1.0 + 0.01 * rng.standard_normal(disc.shape))
+    for derivative in ("complex-step", "difference"):
+        plain = newton_matrix(disc, w, b, 0.7, derivative=derivative)
+        fixed = newton_matrix(disc, w, b, 0.7, derivative=derivative, pattern=pattern)
+        assert fixed.nnz == pattern.nnz >= plain.nnz
+        assert abs(plain - fixed).max() == 0.0
+    assert abs(darcy_matrix(disc, w) - darcy_matrix(disc, w, pattern=pattern)).max() == 0.0
+    zero = np.zeros_like(w)
+    Jz = disc.fields(zero[0], zero[1]).Jn
+    plain = newton_matrix(disc, zero, Jz, 0.7, derivative="difference")
+    fixed = newton_matrix(disc, zero, Jz, 0.7, derivative="difference", pattern=pattern)
+    assert plain.nnz < pattern.nnz and abs(plain - fixed).max() == 0.0
+    np.testing.assert_array_equal(fixed.indices, pattern.indices)
+    with pytest.raises(ValueError, match=r"the pattern is of the gauged matrix \(gauge=True\)"):
+        newton_matrix(disc, w, b, 0.7, gauge=False, pattern=pattern)
+    other = _disc(law, base, ell=ell, eta=eta, shape=(16, 16), L=(10.0, 10.0))
+    with pytest.raises(ValueError, match=r"NewtonPattern of a \(24, 20\) grid used on a \(16, 16\) grid"):
+        pattern.assemble(other, np.zeros((3, 16, 16)), np.ones((16, 16)), 0.7)

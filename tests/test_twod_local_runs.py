@@ -23,7 +23,11 @@ CELL = dict(L=(4.0, 4.0), dx=0.5)
 
 def test_local_scheme_is_symmetric_under_exchange_of_the_axes():
     """The mesh (diagonals from (i, j) to (i+1, j+1)) is mapped onto itself by X1 <-> X2: a run
-    from the transposed initial state on a square cell is the transposed run."""
+    from the transposed initial state on a square cell is the transposed run, to the error of
+    the Newton iterations (the two runs factorise transposed matrices with their own orderings,
+    so their GMRES iterates differ by round-off amplified to the Newton tolerance; measured:
+    phi within 8e-11 and the free energy within 2.3e-12, relative, and a round-off change of the
+    residual moves both by a factor of 5 either way)."""
     rng = np.random.default_rng(11)
     phi0 = 0.4 + 1e-2 * rng.standard_normal((8, 8))
     phi0 = 1.0 / (1.0 / phi0 - np.mean(1.0 / phi0) + 1.0 / 0.4)  # the cell's mean swelling
@@ -32,7 +36,7 @@ def test_local_scheme_is_symmetric_under_exchange_of_the_axes():
     b = simulate(PARAMS, initial=phi0.T, **kw)
     assert np.ptp(a.phi.values[-1]) > 2 * np.ptp(a.phi.values[0])  # the perturbation grew
     np.testing.assert_allclose(b.phi.values, np.swapaxes(a.phi.values, 1, 2), rtol=0, atol=1e-9)
-    np.testing.assert_allclose(b.free_energy.values, a.free_energy.values, rtol=1e-12)
+    np.testing.assert_allclose(b.free_energy.values, a.free_energy.values, rtol=1e-11)
 
 
 def test_local_scheme_bad_input():
@@ -84,8 +88,8 @@ def test_single_precision_factors_give_the_run_to_the_newton_tolerance(linear_so
         sim = Simulation2D(PARAMS, factor_precision=precision, **kw)
         runs[precision] = sim.run()
         slots = sim.disc._factors
-        assert slots["equilibrium"].lu._dtype == np.float64
-        assert slots["step"].lu._dtype == (np.float32 if precision == "single" else np.float64)
+        assert slots["equilibrium"].lu.dtype == np.float64
+        assert slots["step"].lu.dtype == (np.float32 if precision == "single" else np.float64)
     a, b = runs["double"], runs["single"]
     assert b.attrs["factor_precision"] == "single" and a.attrs["factor_precision"] == "double"
     assert np.ptp(a.phi.values[-1]) > 2 * np.ptp(a.phi.values[0])  # the perturbation grew
@@ -151,9 +155,14 @@ checkpoint_interval = 0.0
 """
 
 
-def test_local_run_resumes_bit_identically_after_sigkill(tmp_path):
+@pytest.mark.parametrize("linear_solver", ["superlu", "pardiso"])
+def test_local_run_resumes_bit_identically_after_sigkill(tmp_path, linear_solver):
+    """With PARDISO the factors depend on the matrix its analysis was made on (the slot's first),
+    which the checkpoint records and the resume analyses again."""
+    if linear_solver == "pardiso":
+        pytest.importorskip("pypardiso")
     run_file = tmp_path / "run.toml"
-    run_file.write_text(RUN_FILE)
+    run_file.write_text(RUN_FILE.replace('scheme = "local"', f'scheme = "local"\nlinear_solver = "{linear_solver}"'))
     full = tmp_path / "full.nc"
     subprocess.run(_cli("simulate", str(run_file), "-o", str(full), "--quiet"), check=True)
     ref = _load(full)
@@ -289,3 +298,35 @@ def test_equilibrium_takes_the_cell_mean_of_a_target_off_it_by_round_off(scheme)
     with pytest.raises(ConsistencyError, match=r"is not the cell's mean swelling .* no displacement "
                                                r"of the periodic cell changes its volume"):
         consistent_state(disc, J + 10 * TARGET_MEAN_RTOL * disc.J_mean)
+
+
+def test_equilibrium_is_not_held_by_the_round_off_of_the_swelling_sum(monkeypatch):
+    """The swelling residual's sum is zero for every state; computed, it is the round-off of a
+    sum over all nodes, about N eps J (7e-12 on 128 x 128, above the equilibrium tolerance
+    2.5e-12; a 128 x 128 run once failed its first output solve at 2.9 tolerances), and the gauge
+    row leaves all of it to the gauge node. Simulated on 8 x 8 by a bias of four tolerances at
+    one node: the local problem's residual has the swelling sum removed and the solve converges;
+    without the removal the same solve fails."""
+    import gelphase.twod.local.problem as problem
+    from gelphase.twod.integrator import CONSISTENT_J_TOL, ConsistencyError, consistent_state
+
+    sim = Simulation2D({**PARAMS, "ell": 0.0}, L=(4.0, 4.0), dx=0.5, t_end=1.0, scheme="local")
+    disc = sim.disc
+    tol_J = CONSISTENT_J_TOL * disc.J_mean
+    unbiased = disc.local.residual
+
+    def biased(w, b, c):
+        r = np.array(unbiased(w, b, c))
+        r[0, 3, 5] += 4 * tol_J
+        return r
+
+    monkeypatch.setattr(disc.local, "residual", biased)
+    rng = np.random.default_rng(4)
+    J = disc.representable(disc.J_mean * (1 + 1e-2 * rng.standard_normal(disc.shape)))
+    J += disc.J_mean - J.mean()
+    w = consistent_state(disc, J)
+    r = disc.residual(w, J, disc.equilibrium_shift)
+    assert np.max(np.abs(r[0])) <= tol_J and abs(r[0].sum()) < 1e-3 * tol_J
+    monkeypatch.setattr(problem, "_without_swelling_sum", np.asarray)
+    with pytest.raises(ConsistencyError, match="times the tolerance"):
+        consistent_state(disc, J)

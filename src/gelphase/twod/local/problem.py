@@ -49,7 +49,7 @@ from ...parameters import ParameterError, Parameters
 from ..discretisation import DEFAULT_COUPLE_MODULUS, difference_product
 from ..grid import ReferenceGrid
 from .scheme import N_EXTENDED, LocalDiscretisation2D, LocalFields
-from .sparse import GAUGE_ROWS, darcy_matrix
+from .sparse import GAUGE_ROWS, NewtonPattern, darcy_matrix
 
 __all__ = ["LocalProblem2D", "NodalFields", "LINEAR_SOLVERS", "DEFAULT_SWELLING_PENALTY", "DEFAULT_REFRESH",
            "C_CHANGE", "EQUILIBRIUM_SHIFT", "INITIAL_BAND", "REUSE_ASSEMBLY", "FACTOR_PRECISIONS",
@@ -84,63 +84,52 @@ FACTOR_PRECISIONS = ("single", "double")
 _DTYPES = {"double": np.float64, "single": np.float32}
 
 
-class _SuperLU:
-    """SuperLU (COLAMD) factors of a sparse matrix, in the precision of ``dtype``."""
+def _without_swelling_sum(r: NDArray) -> NDArray:
+    """The residual ``r = (r_J, r_u1, r_u2)`` with the mean of ``r_J`` removed.
 
-    def __init__(self, matrix: Any, dtype: Any = np.float64):
-        self._dtype = np.dtype(dtype)
+    ``sum_i A_i r_J,i = sum_i A_i (J_i(u) - b_i - c Darcy_i)`` does not depend on the state: the
+    deformed triangles tile the cell and Darcy's law conserves volume (``docs/model2d.md``
+    section 11), and the history ``b`` has the cell's mean. What a computation of it gives is the
+    round-off of a sum over all nodes, about ``N eps J`` (7e-12 on 128 x 128, against the
+    equilibrium tolerance 2.5e-12), and no correction can change it: the gauge row of the Newton
+    matrix (``GAUGE_ROWS``) leaves that sum to the gauge node. Removing the mean keeps the
+    residual in the range of its Newton matrix and changes the equations by round-off only."""
+    r = np.asarray(r)  # a fresh array of the scheme's residual or product
+    r[0] -= r[0].mean()
+    return r
+
+
+class _SuperLU:
+    """SuperLU (COLAMD) factors of a sparse matrix, in the precision of ``dtype``; every
+    factorisation is made from scratch (``analyses`` stays 0)."""
+
+    analyses = 0
+
+    def __init__(self, dtype: Any = np.float64):
+        self.dtype = np.dtype(dtype)
+        self._lu = None
+
+    def factorise(self, matrix: Any, *, analyse: bool = False) -> None:
+        self._lu = None
         try:
-            self._lu = spla.splu(matrix.tocsc().astype(self._dtype))
+            self._lu = spla.splu(matrix.tocsc().astype(self.dtype))
         except RuntimeError as err:  # SuperLU: "Factor is exactly singular"
             raise np.linalg.LinAlgError(str(err)) from err
 
     def solve(self, rhs: NDArray) -> NDArray:
-        return np.asarray(self._lu.solve(np.asarray(rhs, dtype=self._dtype)), dtype=float)
+        return np.asarray(self._lu.solve(np.asarray(rhs, dtype=self.dtype)), dtype=float)
 
     def close(self) -> None:
         self._lu = None
 
 
-class _Pardiso:
-    """MKL PARDISO factors of a sparse matrix (real unsymmetric, nested-dissection ordering), in
-    the precision of ``dtype`` (float32: PARDISO's single-precision mode, ``iparm(28) = 1``)."""
+def _pardiso_lu(dtype: Any = np.float64) -> Any:
+    from .pardiso import PardisoLU
 
-    def __init__(self, matrix: Any, dtype: Any = np.float64):
-        import pypardiso
-
-        from pypardiso.pardiso_wrapper import PyPardisoError
-
-        self._dtype = np.dtype(dtype)
-        self._matrix = matrix.tocsr().astype(self._dtype)
-        self._matrix.sort_indices()
-        self._solver = pypardiso.PyPardisoSolver(mtype=11)
-        if self._dtype == np.float32:
-            # PARDISO's defaults for real unsymmetric matrices (nested dissection, scaling and
-            # matching, pivot perturbation 1e-6 in single precision) with single-precision factors
-            iparm = self._solver.iparm
-            iparm[0], iparm[1], iparm[9], iparm[10], iparm[12], iparm[27] = 1, 2, 6, 1, 1, 1
-        try:
-            if self._dtype == np.float32:
-                self._solver.set_phase(12)
-                self._solver._call_pardiso(self._matrix, np.zeros(self._matrix.shape[0], dtype=self._dtype))
-            else:
-                self._solver.factorize(self._matrix)
-        except PyPardisoError as err:  # e.g. a zero pivot
-            raise np.linalg.LinAlgError(str(err)) from err
-
-    def solve(self, rhs: NDArray) -> NDArray:
-        if self._dtype == np.float32:
-            self._solver.set_phase(33)
-            x = self._solver._call_pardiso(self._matrix, np.asarray(rhs, dtype=self._dtype))
-        else:
-            x = self._solver.solve(self._matrix, rhs)
-        return np.asarray(x, dtype=float)
-
-    def close(self) -> None:
-        self._solver.free_memory(everything=True)
+    return PardisoLU(dtype)
 
 
-_FACTORISATIONS = {"superlu": _SuperLU, "pardiso": _Pardiso}
+_FACTORISATIONS = {"superlu": _SuperLU, "pardiso": _pardiso_lu}
 
 
 def check_linear_solver(linear_solver: Any) -> str:
@@ -185,24 +174,32 @@ class NodalFields:
 class _Factor:
     """One reusable factorisation: the Newton matrix assembled at ``(w, b, c_assembled)``, its
     coefficient of ``c`` (:func:`~gelphase.twod.local.sparse.darcy_matrix`), and the ``c`` of the
-    current factors."""
+    current factors. ``lu`` is kept across refactorisations (PARDISO keeps its analysis);
+    ``analysis`` is ``(w, b, c_assembled, c)`` of the matrix that analysis was made on."""
 
     lu: Any = None
+    made: bool = False
     w: NDArray | None = None
     b: NDArray | None = None
     c: float = np.nan
     c_assembled: float = np.nan
     matrix: Any = field(default=None, repr=False)
     c_matrix: Any = field(default=None, repr=False)
+    analysis: tuple | None = field(default=None, repr=False)
     last_iterations: int = 0
     count: int = field(default=0, repr=False)
 
     def state(self, prefix: str) -> dict[str, Any]:
-        if self.lu is None:
+        if not self.made:
             return {f"{prefix}_made": np.int64(0), f"{prefix}_last": np.int64(self.last_iterations)}
-        return {f"{prefix}_made": np.int64(1), f"{prefix}_w": self.w, f"{prefix}_b": self.b,
-                f"{prefix}_c": np.float64(self.c), f"{prefix}_ca": np.float64(self.c_assembled),
-                f"{prefix}_last": np.int64(self.last_iterations)}
+        state = {f"{prefix}_made": np.int64(1), f"{prefix}_w": self.w, f"{prefix}_b": self.b,
+                 f"{prefix}_c": np.float64(self.c), f"{prefix}_ca": np.float64(self.c_assembled),
+                 f"{prefix}_last": np.int64(self.last_iterations)}
+        if self.analysis is not None:
+            aw, ab, aca, ac = self.analysis
+            state.update({f"{prefix}_aw": aw, f"{prefix}_ab": ab, f"{prefix}_aca": np.float64(aca),
+                          f"{prefix}_ac": np.float64(ac)})
+        return state
 
 
 class LocalProblem2D:
@@ -256,6 +253,7 @@ class LocalProblem2D:
         n1, n2 = self.shape
         self._diagonal_modes = n1 % 3 == 0 and n2 % 3 == 0
         self._factors = {"step": _Factor(), "equilibrium": _Factor()}
+        self._pattern: NewtonPattern | None = None
         self._current: str | None = None
         self._w: NDArray | None = None
         self._b: NDArray | None = None
@@ -313,19 +311,23 @@ class LocalProblem2D:
         return self.local.free_energy(u1, u2)
 
     def residual(self, w: NDArray, b: NDArray, c: float) -> NDArray:
-        """:meth:`LocalDiscretisation2D.residual`; also marks ``(w, b)`` as the current Newton
+        """:meth:`LocalDiscretisation2D.residual` with its swelling part's mean removed
+        (:func:`_without_swelling_sum`); also marks ``(w, b)`` as the current Newton
         iterate (where a refreshed factorisation is made) and closes the count of the
         preconditioner applications of the previous GMRES solve."""
         self._finish_solve()
         self._w, self._b = np.array(w, dtype=float), np.array(b, dtype=float)
-        return self.local.residual(w, b, c)
+        return self._residual(w, b, c)
+
+    def _residual(self, w: NDArray, b: NDArray, c: float) -> NDArray:
+        return _without_swelling_sum(self.local.residual(w, b, c))
 
     def jvp(self, w: NDArray, v: NDArray, b: NDArray, c: float) -> NDArray:
-        return self.local.jvp(w, v, b, c)
+        return _without_swelling_sum(self.local.jvp(w, v, b, c))
 
     def jvp_difference(self, w: NDArray, v: NDArray, b: NDArray, c: float, r0: NDArray,
                        weights: NDArray, w_norm: float | None = None) -> NDArray:
-        return difference_product(lambda x: self.local.residual(x, b, c), w, v, r0, weights, w_norm)
+        return difference_product(lambda x: self._residual(x, b, c), w, v, r0, weights, w_norm)
 
     # ------------------------------------------------------------------ preconditioner
     def adapt_preconditioner(self, s: NodalFields) -> None:
@@ -339,22 +341,31 @@ class LocalProblem2D:
             self._current = None
 
     def _assemble(self, slot: _Factor, w: NDArray, b: NDArray, c: float) -> None:
-        slot.matrix = self.local.newton_matrix(w, b, c, gauge=True, derivative=ASSEMBLY_DERIVATIVE)
-        slot.c_matrix = darcy_matrix(self.local, w, gauge=True)
+        if self._pattern is None:
+            self._pattern = NewtonPattern(self.local)
+        slot.matrix = self.local.newton_matrix(w, b, c, gauge=True, derivative=ASSEMBLY_DERIVATIVE,
+                                               pattern=self._pattern)
+        slot.c_matrix = darcy_matrix(self.local, w, gauge=True, pattern=self._pattern)
         slot.w, slot.b, slot.c_assembled = np.array(w, dtype=float), np.array(b, dtype=float), float(c)
 
-    def _factorise(self, slot: _Factor, c: float) -> None:
+    def _factorise(self, slot: _Factor, c: float, *, analyse: bool = False) -> None:
         """Factorise the slot's matrix at ``c``: its assembly plus ``(c - c_assembled)`` times its
-        coefficient of ``c`` (the residual is affine in ``c``)."""
-        matrix = slot.matrix + (c - slot.c_assembled) * slot.c_matrix
-        if slot.lu is not None:
-            slot.lu.close()
-            slot.lu = None
-        dtype = np.float64 if slot is self._factors["equilibrium"] else _DTYPES[self.factor_precision]
+        coefficient of ``c`` (the residual is affine in ``c``; both have the pattern of
+        :class:`~gelphase.twod.local.sparse.NewtonPattern`, so PARDISO keeps the analysis of the
+        slot's first matrix, or makes a new one with ``analyse``)."""
+        matrix = self._pattern.matrix(slot.matrix.data + (c - slot.c_assembled) * slot.c_matrix.data)
+        if slot.lu is None:
+            dtype = np.float64 if slot is self._factors["equilibrium"] else _DTYPES[self.factor_precision]
+            slot.lu = _FACTORISATIONS[self.linear_solver](dtype)
+        slot.made = False
+        analyses = slot.lu.analyses
         try:
-            slot.lu = _FACTORISATIONS[self.linear_solver](matrix, dtype)
+            slot.lu.factorise(matrix, analyse=analyse)
         except np.linalg.LinAlgError as err:
             raise np.linalg.LinAlgError(f"the local Newton matrix is singular at c = {c!r} ({err})") from err
+        if slot.lu.analyses != analyses:
+            slot.analysis = (slot.w, slot.b, slot.c_assembled, float(c))
+        slot.made = True
         slot.c = float(c)
         slot.last_iterations = 0
         self.factorisations += 1
@@ -367,7 +378,7 @@ class LocalProblem2D:
         self._current = name
         slot = self._factors[name]
         c_f = EQUILIBRIUM_SHIFT if c == 0.0 else float(c)
-        if slot.lu is None or slot.last_iterations > self.refresh:
+        if not slot.made or slot.last_iterations > self.refresh:
             if self._w is None:
                 raise RuntimeError("LocalProblem2D.precondition before any residual: no Newton iterate")
             self._assemble(slot, self._w, self._b, c_f)
@@ -398,18 +409,23 @@ class LocalProblem2D:
         return state
 
     def restore_state(self, state: Mapping[str, Any]) -> None:
-        """Rebuild the factorisations of :meth:`checkpoint_state` (the same factors)."""
+        """Rebuild the factorisations of :meth:`checkpoint_state` (the same factors: PARDISO's
+        analysis is made again on the matrix it was made on first)."""
         for name, slot in self._factors.items():
             if f"{name}_made" not in state:
                 raise ValueError(f"the checkpoint holds no local-scheme preconditioner state ({name})")
+            if slot.lu is not None:
+                slot.lu.close()
+            slot.lu, slot.made, slot.analysis = None, False, None
+            slot.matrix = slot.c_matrix = None
             if int(state[f"{name}_made"]):
+                if f"{name}_aw" in state:
+                    self._assemble(slot, np.asarray(state[f"{name}_aw"]), np.asarray(state[f"{name}_ab"]),
+                                   float(state[f"{name}_aca"]))
+                    self._factorise(slot, float(state[f"{name}_ac"]), analyse=True)
                 self._assemble(slot, np.asarray(state[f"{name}_w"]), np.asarray(state[f"{name}_b"]),
                                float(state[f"{name}_ca"]))
                 self._factorise(slot, float(state[f"{name}_c"]))
-            else:
-                if slot.lu is not None:
-                    slot.lu.close()
-                slot.lu = slot.matrix = slot.c_matrix = None
             slot.last_iterations = int(state[f"{name}_last"])
             slot.count = 0
         self._current = None

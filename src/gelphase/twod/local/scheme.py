@@ -443,14 +443,15 @@ class LocalDiscretisation2D:
                          H(lam1) - src_lam[0], H(lam2) - src_lam[1], H(mu) - src_mu))
 
     def newton_matrix(self, w: NDArray, b: NDArray, c: float, *, gauge: bool = True,
-                      derivative: str = "complex-step"):
+                      derivative: str = "complex-step", pattern: Any = None):
         """The sparse Newton matrix of the extended system at ``extend(w)`` (scipy CSR, unknowns
         ordered field by field as :data:`~gelphase.twod.local.scheme.EXTENDED_FIELDS`, nodes row-major); with ``gauge`` the
-        rows of ``r_J, r_u1, r_u2`` at node 0 are replaced by ``dp = du1 = du2 = 0`` there
+        rows of ``r_J, r_u1, r_u2`` at node 0 are replaced by ``dp = du1 = du2 = 0`` there;
+        ``pattern`` a :class:`~gelphase.twod.local.sparse.NewtonPattern` of this scheme
         (:func:`gelphase.twod.local.sparse.newton_matrix`)."""
         from .sparse import newton_matrix
 
-        return newton_matrix(self, w, b, c, gauge=gauge, derivative=derivative)
+        return newton_matrix(self, w, b, c, gauge=gauge, derivative=derivative, pattern=pattern)
 
     def newton_correction(self, w: NDArray, b: NDArray, c: float) -> NDArray:
         """The Newton correction ``dw`` (shape ``(3, N1, N2)``) of :meth:`residual` at ``w`` by a
