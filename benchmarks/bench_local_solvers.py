@@ -35,10 +35,15 @@ Part 7 (``--parts 7``): the benchmark case on ``--run-size`` points to ``--t-end
 ``--linear-solver``, step factorisations in double and in single precision (``factor_precision``),
 side by side: counts, wall time, largest difference of phi and of the free energy.
 
+Part 8 (``--parts 8``): the benchmark case on ``--run-size`` points to ``--t-end`` (PARDISO,
+rtol 1e-5) with NDF orders up to 2 and up to 5 (``solver_options={"max_order": ...}``), side by
+side, and a reference run at rtol 1e-7 (orders up to 5): counts, wall time, network-rich domain
+counts at every output, and the largest |phi - phi_ref| over the outputs and at the end.
+
     OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 python benchmarks/bench_local_solvers.py [--sizes 16 32 48 64]
         [--parts 1 2] [--run-size 32] [--t-end 300] [--state RUN.nc]
 
-Parts 1, 2, 5 and 6 need the optional package pypardiso (``pip install 'gelphase[pardiso]'``).
+Parts 1, 2, 5, 6 and 8 need the optional package pypardiso (``pip install 'gelphase[pardiso]'``).
 """
 
 from __future__ import annotations
@@ -75,7 +80,8 @@ def part1(sizes) -> None:
         times, xs = {}, {}
         for name in ("superlu", "pardiso"):
             t0 = time.perf_counter()
-            lu = _FACTORISATIONS[name](M)
+            lu = _FACTORISATIONS[name]()
+            lu.factorise(M)
             t1 = time.perf_counter()
             xs[name] = lu.solve(rhs)
             t2 = time.perf_counter()
@@ -169,12 +175,11 @@ def part5(sizes) -> None:
         rhs = np.random.default_rng(1).standard_normal(M.shape[0])
         for precision, dtype in (("double", np.float64), ("single", np.float32)):
             t0 = time.perf_counter()
-            lu = _FACTORISATIONS["pardiso"](M, dtype)
+            lu = _FACTORISATIONS["pardiso"](dtype)
+            lu.factorise(M)  # analysis (phase 11) and numerical factorisation (phase 22)
             t_first = time.perf_counter() - t0
-            solver, A = lu._solver, lu._matrix
-            solver.set_phase(22)  # numerical factorisation with the analysis kept
             t0 = time.perf_counter()
-            solver._call_pardiso(A, np.zeros(A.shape[0], dtype=dtype))
+            lu.factorise(M)  # the same pattern: phase 22 alone, the analysis kept
             t_re = time.perf_counter() - t0
             t_solve = np.inf
             for _ in range(3):
@@ -267,6 +272,33 @@ def part7(n: int, t_end: float, linear_solver: str) -> None:
           f"{np.max(np.abs(s_.free_energy.values / d.free_energy.values - 1)):.1e} (relative)")
 
 
+def part8(n: int, t_end: float) -> None:
+    from gelphase.twod.analysis import domain_count
+
+    print(f"part 8: the benchmark case on {n} x {n} to t = {t_end:g} (PARDISO, seed 0), NDF orders up "
+          "to 2 and up to 5 at rtol 1e-5, and a reference at rtol 1e-7")
+    runs = {}
+    for label, order, rtol in (("max_order 2", 2, 1e-5), ("max_order 5", 5, 1e-5),
+                               ("reference", 5, 1e-7)):
+        t0 = time.perf_counter()
+        ds = simulate(PARAMS, L=(0.5 * n, 0.5 * n), dx=0.5, t_end=t_end, seed=0, scheme="local",
+                      linear_solver="pardiso", rtol=rtol, atol=rtol * 1e-2, progress=False,
+                      solver_options={"max_order": order})
+        runs[label] = (ds, time.perf_counter() - t0)
+        a = ds.attrs
+        counts = [domain_count(p, phase="network") for p in ds.phi.values]
+        print(f"   {label:11s}: {a['stats_steps']} steps ({a['stats_failed_steps']} failed), "
+              f"{a['stats_newton_iterations']} Newton, {a['stats_krylov_iterations']} GMRES, "
+              f"{a['stats_factorizations']} factorisations, wall {runs[label][1]:.0f} s; "
+              f"F(t_end) = {float(ds.free_energy.values[-1]):.10g}", flush=True)
+        print(f"      network-rich domains: {counts}", flush=True)
+    ref = runs["reference"][0].phi.values
+    for label in ("max_order 2", "max_order 5"):
+        err = np.max(np.abs(runs[label][0].phi.values - ref), axis=(1, 2))
+        print(f"   {label}: max |phi - phi_ref| over the outputs {err.max():.1e}, at t_end {err[-1]:.1e}")
+    print(f"   wall time order 2 / order 5: {runs['max_order 2'][1] / runs['max_order 5'][1]:.2f}x")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[16, 32, 48, 64])
@@ -292,6 +324,8 @@ def main() -> None:
         part6(args.state)
     if 7 in args.parts:
         part7(args.run_size, args.t_end, args.linear_solver)
+    if 8 in args.parts:
+        part8(args.run_size, args.t_end)
 
 
 if __name__ == "__main__":

@@ -44,9 +44,10 @@ from .krylov import gmres
 __all__ = ["KrylovNDF", "KrylovStats", "ConsistencyError", "consistent_state", "initial_state",
            "SOLVERS_2D"]
 
-#: highest order by default: NDF2 is A-stable; orders 3-5 are not, and on this DAE they amplify
-#: round-off (tests/test_twod_discretisation.py, the rotation symmetry: a 90-degree rotated run
-#: departs from the rotated run like exp(t) with orders up to 5, stays at 1e-9 with order 2)
+#: highest order of a scheme that names none (``disc.max_order``): NDF2 is A-stable; orders 3-5
+#: are not, and with the spectral scheme they amplify round-off (tests/test_twod_discretisation.py,
+#: the rotation symmetry: a 90-degree rotated run departs from the rotated run like exp(t) with
+#: orders up to 5, stays at 1e-9 with order 2)
 DEFAULT_MAX_ORDER = 2
 #: relative GMRES tolerance of the Newton corrections in a step
 STEP_KRYLOV_RTOL = 1e-4
@@ -200,11 +201,14 @@ class KrylovNDF:
         Tolerances of the local error test on ``J``.
     max_step, first_step, min_step, newton_tol
         As for :class:`gelphase.integrators.bdf.BDFIntegrator`.
-    max_order : int
-        Highest order (1..5; default 2). Orders above 2 are not A-stable, and the linearised 2D
-        DAE about a transient pattern has eigenvalues close to the imaginary axis (the
-        pressure gradient advects perturbations): with orders up to 5 round-off grows like
-        ``exp(t)`` (measured), so the default keeps the A-stable NDF2.
+    max_order : int, optional
+        Highest order (1..5). Default: the scheme's own ``disc.max_order``
+        (:data:`DEFAULT_MAX_ORDER` if it names none). Orders above 2 are not A-stable. With the
+        spectral scheme (``max_order = 2``) the linearised DAE about a transient pattern has
+        eigenvalues close to the imaginary axis (the pressure gradient advects perturbations),
+        and with orders up to 5 round-off grows like ``exp(t)`` (measured). The local scheme
+        (``max_order = 5``) does not show it: with orders up to 5 its runs take 36-41 % fewer
+        steps and are more accurate at the same tolerances (``benchmarks/RESULTS.md``).
     krylov_rtol : float
         Relative GMRES tolerance of the Newton corrections.
     adaptive_preconditioner : bool
@@ -233,13 +237,15 @@ class KrylovNDF:
         atol: float = 1e-8,
         max_step: float = np.inf,
         first_step: float | None = None,
-        max_order: int = DEFAULT_MAX_ORDER,
+        max_order: int | None = None,
         min_step: float = 1e-14,
         newton_tol: float = 0.1,
         krylov_rtol: float = STEP_KRYLOV_RTOL,
         adaptive_preconditioner: bool = True,
         jacobian_product: str = DEFAULT_JACOBIAN_PRODUCT,
     ) -> None:
+        if max_order is None:
+            max_order = int(getattr(disc, "max_order", DEFAULT_MAX_ORDER))
         if not 1 <= max_order <= MAX_ORDER:
             raise ValueError(f"max_order = {max_order} is out of range: 1 <= max_order <= {MAX_ORDER}")
         if jacobian_product not in JACOBIAN_PRODUCTS:

@@ -40,12 +40,14 @@ class SemiDiscrete2D(Protocol):
     configuration and attributes); ``factorisations`` the count of matrix factorisations made so
     far (0 for a scheme that makes none); ``equilibrium_shift`` the step coefficient of its
     equilibrium solves (0: exact mechanical equilibrium at the target swelling,
-    :func:`~gelphase.twod.integrator.consistent_state`). ``checkpoint_state``/``restore_state`` carry whatever
+    :func:`~gelphase.twod.integrator.consistent_state`); ``max_order`` the highest NDF order its
+    runs use by default (:class:`~gelphase.twod.integrator.KrylovNDF`). ``checkpoint_state``/``restore_state`` carry whatever
     the scheme's preconditioner needs for a bit-identical resume."""
 
     scheme: str
     factorisations: int
     equilibrium_shift: float
+    max_order: int
 
     @property
     def shape(self) -> tuple[int, int]: ...

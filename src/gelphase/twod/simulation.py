@@ -437,6 +437,7 @@ class Simulation2D:
             "solver": self.solver,
             "rtol": self.rtol,
             "atol": self.atol,
+            "max_order": int(self.solver_options.get("max_order", self.disc.max_order)),
             "parameters": json.dumps(self.disc.values, sort_keys=True, default=_plain),
             "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         }

@@ -52,7 +52,7 @@ from .scheme import N_EXTENDED, LocalDiscretisation2D, LocalFields
 from .sparse import GAUGE_ROWS, NewtonPattern, darcy_matrix
 
 __all__ = ["LocalProblem2D", "NodalFields", "LINEAR_SOLVERS", "DEFAULT_SWELLING_PENALTY", "DEFAULT_REFRESH",
-           "C_CHANGE", "EQUILIBRIUM_SHIFT", "INITIAL_BAND", "REUSE_ASSEMBLY", "FACTOR_PRECISIONS",
+           "C_CHANGE", "EQUILIBRIUM_SHIFT", "MAX_ORDER", "INITIAL_BAND", "REUSE_ASSEMBLY", "FACTOR_PRECISIONS",
            "ASSEMBLY_DERIVATIVE"]
 
 #: sparse LU factorisations of the Newton matrix: SuperLU (scipy, COLAMD ordering; the default)
@@ -78,6 +78,12 @@ INITIAL_BAND = 0.5
 #: the step coefficient of the equilibrium solves (initial state, outputs), at which they are solved
 #: and their Newton matrix factorised (``precondition(x, 0.0)`` selects that factorisation)
 EQUILIBRIUM_SHIFT = 1e-4
+#: highest NDF order of runs with the local scheme. On the benchmark case (32 x 32 to t = 300,
+#: 64 x 64 to t = 2000) orders up to 5 take 36-41 % fewer steps than NDF2 at the same
+#: tolerances and are closer to a reference run at 100 times smaller ones, with the same domain
+#: counts and X1 <-> X2 symmetry; the round-off growth that keeps the spectral scheme at NDF2 is
+#: not seen (benchmarks/RESULTS.md, "Integrator order")
+MAX_ORDER = 5
 #: precisions of the step factorisations: "single" (float32 factors, the default) or "double"
 #: (float64); the equilibrium factorisation is always in double precision
 FACTOR_PRECISIONS = ("single", "double")
@@ -234,6 +240,8 @@ class LocalProblem2D:
     scheme = "local"
     #: the step coefficient of its equilibrium solves (initial state, outputs): :data:`EQUILIBRIUM_SHIFT`
     equilibrium_shift = EQUILIBRIUM_SHIFT
+    #: highest NDF order of its runs: 5 (:data:`MAX_ORDER`)
+    max_order = MAX_ORDER
 
     def __init__(self, params: Parameters | Mapping[str, Any], grid: ReferenceGrid, base: str, *,
                  couple_modulus: float = DEFAULT_COUPLE_MODULUS,
