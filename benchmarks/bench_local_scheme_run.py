@@ -15,7 +15,7 @@ The script prints, at every output time (10 per decade):
 
     OMP_NUM_THREADS=1 python benchmarks/bench_local_scheme_run.py [--n 32] [--t-end 1e6]
         [--penalty 0.1] [--ell 2] [--G 0.05] [--seed 0] [--linear-solver superlu|pardiso]
-        [--factor-precision double|single]
+        [--factor-precision double|single] [--max-order 5]
         [--output run.nc]
 """
 
@@ -60,6 +60,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--linear-solver", default="superlu", help="superlu or pardiso")
     ap.add_argument("--factor-precision", default="double", help="double or single step factors")
+    ap.add_argument("--max-order", type=int, default=None,
+                    help="highest NDF order (default: the scheme's own, 5)")
     ap.add_argument("--output", default=None, help="netCDF file to keep the run in")
     args = ap.parse_args()
     params = dict(phi_mean=0.4, chi=3.0, G=args.G, K=args.G, ell=args.ell)
@@ -67,8 +69,8 @@ def main() -> None:
         ds = simulate(params, L=(0.5 * args.n, 0.5 * args.n), dx=0.5, t_end=args.t_end,
                       seed=args.seed, scheme="local", swelling_penalty=args.penalty,
                       linear_solver=args.linear_solver, factor_precision=args.factor_precision,
-                      output=args.output,
-                      rtol=1e-5, atol=1e-7, progress=False)
+                      output=args.output, rtol=1e-5, atol=1e-7, progress=False,
+                      solver_options={} if args.max_order is None else {"max_order": args.max_order})
     except SimulationError as exc:
         print(f"failed: {exc}")
         ds = exc.dataset

@@ -330,3 +330,32 @@ def test_equilibrium_is_not_held_by_the_round_off_of_the_swelling_sum(monkeypatc
     monkeypatch.setattr(problem, "_without_swelling_sum", np.asarray)
     with pytest.raises(ConsistencyError, match="times the tolerance"):
         consistent_state(disc, J)
+
+
+def test_the_means_of_displacement_and_pressure_stay_zero(monkeypatch):
+    """A uniform displacement and a uniform pressure are null directions that no Newton
+    correction touches, so their means follow the predictor alone; with NDF orders up to 5 and
+    growing steps that extrapolation amplified their round-off without bound (a 32 x 32 run had
+    |u| = 2e4 at t = 6e4 and then failed). The integrator keeps them at zero (measured on this
+    8 x 8 run: 9e-17 and 3e-18; without it the means reach 32 and 71, the free energy the same
+    to 2e-15)."""
+    import gelphase.twod.integrator as integrator
+
+    kw = dict(L=(4.0, 4.0), dx=0.5, t_end=1e5, seed=3, noise=1e-2, scheme="local", progress=False,
+              rtol=1e-7, atol=1e-9, solver_options={"max_order": 5})
+
+    def means(ds):
+        X = ds.X.values[:, None] * np.ones(ds.Y.shape)[None, :]
+        u1 = ds.x.values - ds.attrs["Fbar"][0] * X
+        return max(float(np.max(np.abs(u1.mean(axis=(1, 2))))),
+                   float(np.max(np.abs(ds.p.values.mean(axis=(1, 2))))))
+
+    ds = simulate(PARAMS, **kw)
+    assert ds.attrs["status"] == "complete" and ds.attrs["max_order"] == 5
+    assert means(ds) < 1e-13
+    monkeypatch.setattr(integrator, "_remove_gauge_means", lambda D: None)
+    try:
+        drifted = means(simulate(PARAMS, **kw))
+    except Exception:  # the drift can make the run fail, as it did on 32 x 32
+        drifted = np.inf
+    assert drifted > 1e-9

@@ -95,6 +95,22 @@ def _weights(disc: Discretisation2D) -> NDArray:
     return w
 
 
+def _remove_gauge_means(D: NDArray) -> None:
+    """Remove the node means of ``u1``, ``u2`` and ``p`` from the state and every difference in
+    ``D`` (shape ``(rows, N1 N2 4)``), in place.
+
+    A uniform displacement (a translation of the cell) and a uniform pressure are null directions
+    of every residual, and the Newton corrections have no component on them (the preconditioners
+    return zero-mean corrections), so their means follow the predictor alone: an extrapolation
+    from the step history that nothing corrects. With orders above 2 and growing steps it
+    amplifies the round-off of those means without bound (measured: a 32 x 32 run with NDF up to
+    order 5 had |u| = 2e4 and p = -588 everywhere at t = 6e4, and its output solve failed on the
+    round-off of the displacement gradients). The gauge ``mean(u) = mean(p) = 0`` is that of the
+    initial state; keeping it changes no residual."""
+    V = D.reshape(D.shape[0], -1, 4)
+    V[:, :, 1:] -= V[:, :, 1:].mean(axis=1, keepdims=True)
+
+
 def _admissible(disc: Discretisation2D, J: NDArray) -> bool:
     return bool(np.all(np.isfinite(J)) and np.all(J > disc.phi0))
 
@@ -400,6 +416,8 @@ class KrylovNDF:
             self.D, order, d, z_new, self.n_equal_steps, error_norm, self.error_const,
             self.max_order, self.atol, self.rtol, 4, self.max_step / self.h,
         )
+        _remove_gauge_means(self.D)
+        self.z[:] = self.D[0]
         self.h *= factor
 
     def _interpolate(self, t: float) -> NDArray:
