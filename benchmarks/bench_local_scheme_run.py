@@ -15,7 +15,7 @@ The script prints, at every output time (10 per decade):
 
     OMP_NUM_THREADS=1 python benchmarks/bench_local_scheme_run.py [--n 32] [--t-end 1e6]
         [--penalty 0.1] [--ell 2] [--G 0.05] [--seed 0] [--linear-solver superlu|pardiso]
-        [--factor-precision double|single] [--max-order 5]
+        [--factor-precision double|single] [--max-order 5] [--c-change 0.6]
         [--output run.nc]
 """
 
@@ -62,8 +62,14 @@ def main() -> None:
     ap.add_argument("--factor-precision", default="double", help="double or single step factors")
     ap.add_argument("--max-order", type=int, default=None,
                     help="highest NDF order (default: the scheme's own, 5)")
+    ap.add_argument("--c-change", type=float, default=None,
+                    help="relative change of c that refactorises (default: the scheme's C_CHANGE)")
     ap.add_argument("--output", default=None, help="netCDF file to keep the run in")
     args = ap.parse_args()
+    if args.c_change is not None:
+        import gelphase.twod.local.problem as problem
+
+        problem.C_CHANGE = args.c_change
     params = dict(phi_mean=0.4, chi=3.0, G=args.G, K=args.G, ell=args.ell)
     try:
         ds = simulate(params, L=(0.5 * args.n, 0.5 * args.n), dx=0.5, t_end=args.t_end,

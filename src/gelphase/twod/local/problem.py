@@ -64,8 +64,11 @@ LINEAR_SOLVERS = ("superlu", "pardiso")
 DEFAULT_SWELLING_PENALTY = 0.1
 #: a GMRES solve that needed more iterations than this refreshes the factorisation
 DEFAULT_REFRESH = 8
-#: ... as does a step coefficient c that moved by more than this (relative)
-C_CHANGE = 0.3
+#: ... as does a step coefficient c that moved by more than this (relative). 0.6 rather than
+#: 0.3: on 64 x 64 to t = 2000 a sixth fewer factorisations (80 against 96 with orders up to 5,
+#: 83 against 98 with NDF2) for 0.5 % more GMRES iterations (benchmarks/RESULTS.md); each of
+#: them is a refactorisation without assembly, about 7 s on 128 x 128
+C_CHANGE = 0.6
 #: a change of c alone refactorises the assembled matrix at the new c (the residual is affine in
 #: c) instead of assembling it again at the current iterate; False: assemble again (measurement)
 REUSE_ASSEMBLY = True
