@@ -264,9 +264,9 @@ def test_checkpoint_restore_is_bit_identical():
 
 
 def test_rotated_initial_state_gives_the_rotated_run():
-    """On a square isotropic cell the scheme commutes with a 90-degree rotation. (This check
-    found that NDF orders 3-5 amplify round-off on the 2D DAE: with them the two runs part
-    like exp(t); the default order 2 is A-stable.)"""
+    """On a square isotropic cell the scheme commutes with a 90-degree rotation (with the
+    default NDF orders up to 5; this check once found the two runs parting like exp(t) with
+    them, which no longer reproduces: 9e-11 relative, 3e-11 with NDF2)."""
     params = dict(phi_mean=0.4, chi=3.0, G=0.05, K=0.05, ell=1.0)
     grid = ReferenceGrid(8.0, 8.0, 16, 16, ell=1.0)
     disc = Discretisation2D(params, grid, "isotropic")

@@ -148,9 +148,12 @@ class Discretisation2D:
     #: step coefficient of the equilibrium solves (exactly 0 here: the projection removes the
     #: modes no derivative sees; :func:`~gelphase.twod.integrator.consistent_state`)
     equilibrium_shift = 0.0
-    #: highest NDF order of its runs (:class:`~gelphase.twod.integrator.KrylovNDF`): 2, the
-    #: A-stable NDF2; with orders up to 5 round-off grows like exp(t) on this scheme
-    max_order = 2
+    #: highest NDF order of its runs (:class:`~gelphase.twod.integrator.KrylovNDF`): 5. On the
+    #: benchmark case (32 x 32 to t = 300) orders up to 5 take 38 % fewer steps than NDF2 and are
+    #: closer to a reference at 100 times smaller tolerances, with the same domain counts; the
+    #: round-off growth once seen with them does not reproduce (benchmarks/RESULTS.md,
+    #: "Integrator order")
+    max_order = 5
 
     def __init__(self, params: Parameters | Mapping[str, Any], grid: ReferenceGrid, base: str,
                  *, couple_modulus: float = DEFAULT_COUPLE_MODULUS):

@@ -44,10 +44,8 @@ from .krylov import gmres
 __all__ = ["KrylovNDF", "KrylovStats", "ConsistencyError", "consistent_state", "initial_state",
            "SOLVERS_2D"]
 
-#: highest order of a scheme that names none (``disc.max_order``): NDF2 is A-stable; orders 3-5
-#: are not, and with the spectral scheme they amplify round-off (tests/test_twod_discretisation.py,
-#: the rotation symmetry: a 90-degree rotated run departs from the rotated run like exp(t) with
-#: orders up to 5, stays at 1e-9 with order 2)
+#: highest order of a scheme that names none (``disc.max_order``): NDF2, the A-stable one (both
+#: registered schemes name 5, measured in benchmarks/RESULTS.md, "Integrator order")
 DEFAULT_MAX_ORDER = 2
 #: relative GMRES tolerance of the Newton corrections in a step
 STEP_KRYLOV_RTOL = 1e-4
@@ -219,12 +217,11 @@ class KrylovNDF:
         As for :class:`gelphase.integrators.bdf.BDFIntegrator`.
     max_order : int, optional
         Highest order (1..5). Default: the scheme's own ``disc.max_order``
-        (:data:`DEFAULT_MAX_ORDER` if it names none). Orders above 2 are not A-stable. With the
-        spectral scheme (``max_order = 2``) the linearised DAE about a transient pattern has
-        eigenvalues close to the imaginary axis (the pressure gradient advects perturbations),
-        and with orders up to 5 round-off grows like ``exp(t)`` (measured). The local scheme
-        (``max_order = 5``) does not show it: with orders up to 5 its runs take 36-41 % fewer
-        steps and are more accurate at the same tolerances (``benchmarks/RESULTS.md``).
+        (:data:`DEFAULT_MAX_ORDER` if it names none; 5 for both registered schemes). Orders above
+        2 are not A-stable; with orders up to 5 the runs of both schemes take 36-41 % fewer steps
+        and are closer to a reference at 100 times smaller tolerances (``benchmarks/RESULTS.md``,
+        "Integrator order"), and the means of the displacement and pressure, which only the
+        predictor moves, are removed after every step (:func:`_remove_gauge_means`).
     krylov_rtol : float
         Relative GMRES tolerance of the Newton corrections.
     adaptive_preconditioner : bool
