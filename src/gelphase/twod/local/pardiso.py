@@ -34,7 +34,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-__all__ = ["PardisoLU", "pardiso_available"]
+__all__ = ["PardisoLU"]
 
 _MTYPE_REAL_UNSYMMETRIC = 11
 #: PARDISO's error codes (``error`` argument), for the messages
@@ -47,15 +47,6 @@ _ERRORS = {
     -12: "wrong phase 22 call (analysis with another matrix type)",
 }
 _LIBRARY: list[Any] = []
-
-
-def pardiso_available() -> bool:
-    """Whether the optional package pypardiso (and so MKL PARDISO) can be imported."""
-    try:
-        import pypardiso  # noqa: F401
-    except ImportError:
-        return False
-    return True
 
 
 def _pardiso() -> Any:

@@ -24,7 +24,8 @@ round-off inconsistency of the interpolated swelling there became a pressure of 
 Nyquist mode of a stripe state grew to 7 over five outputs and the output solve then failed,
 ``benchmarks/RESULTS.md``). The equilibrium is then that of an implicit Euler step of size
 ``1e-4`` after the target swelling. Each factorisation is a deterministic function of the
-state, history and ``c`` it was made at; those are part of the run's checkpoint
+state, history and ``c`` it was made at (and, with PARDISO, of those of the matrix its analysis
+was made on); they are part of the run's checkpoint
 (:meth:`LocalProblem2D.checkpoint_state`), so a resumed run rebuilds the same factors and
 continues bit-identically.
 
@@ -84,8 +85,7 @@ EQUILIBRIUM_SHIFT = 1e-4
 #: highest NDF order of runs with the local scheme. On the benchmark case (32 x 32 to t = 300,
 #: 64 x 64 to t = 2000) orders up to 5 take 36-41 % fewer steps than NDF2 at the same
 #: tolerances and are closer to a reference run at 100 times smaller ones, with the same domain
-#: counts and X1 <-> X2 symmetry; the round-off growth that keeps the spectral scheme at NDF2 is
-#: not seen (benchmarks/RESULTS.md, "Integrator order")
+#: counts and X1 <-> X2 symmetry (benchmarks/RESULTS.md, "Integrator order")
 MAX_ORDER = 5
 #: precisions of the step factorisations: "single" (float32 factors, the default) or "double"
 #: (float64); the equilibrium factorisation is always in double precision
