@@ -17,7 +17,7 @@ from gelphase.twod import stability as st2
 from gelphase.twod.grid import ReferenceGrid
 from gelphase.twod.local import REACH, LocalDiscretisation2D, TriangleMesh, colour_period
 from gelphase.twod.local.modes import growth_rate, mode_wavevector
-from gelphase.twod.local.scheme import COMPLEX_STEP, N_EXTENDED
+from gelphase.twod.local.scheme import COMPLEX_STEP, N_EXTENDED, PENALTY_MARGIN_POWER
 
 LAWS = [{"rheology": "neo-hookean"}, {"rheology": "gent", "Jm": 20.0}]
 BASES = ["isotropic", "confined"]
@@ -387,6 +387,29 @@ def test_swelling_penalty_holds_the_alternating_triangle_mode(base):
     np.testing.assert_allclose(s.Jn, mu1 * mu2, rtol=1e-14)
     penalty = disc.energy_terms(u1, 0 * u1)["penalty"]
     assert penalty == pytest.approx(beta * n1 * n2 * h1 * h2 * 2 * eps ** 2 * mu2 ** 2 / h1 ** 2, rel=1e-12)
+
+
+def test_swelling_penalty_is_weighted_by_the_margin_to_the_dry_limit():
+    """Away from the homogeneous state each triangle's term carries the weight
+    ((J_mean - phi0) / (Jv_T - phi0))^q, Jv_T the mean of the nodal swellings at its vertices:
+    the penalty of a displacement that compresses part of the cell towards the dry limit,
+    recomputed here from the triangle and nodal swellings alone."""
+    beta = 2.0
+    disc = _disc(LAWS[0], "isotropic", beta=beta, shape=(12, 12), L=(9.0, 9.0))
+    X1, X2 = disc.grid.coordinates()
+    u1 = 0.5 * np.sin(2 * np.pi * X1 / 9.0) + 0.02 * (-1.0) ** np.arange(12)[:, None]
+    u2 = 0.3 * np.cos(2 * np.pi * X2 / 9.0)
+    s = disc.fields(u1, u2)
+    # vertex means by hand: lower triangle (i, j), (i+1, j), (i+1, j+1); upper (i, j), (i+1, j+1), (i, j+1)
+    Jn = s.Jn
+    up1 = np.roll(Jn, -1, axis=0)
+    Jv = np.stack([(Jn + up1 + np.roll(up1, -1, axis=1)) / 3.0,
+                   (Jn + np.roll(up1, -1, axis=1) + np.roll(Jn, -1, axis=1)) / 3.0])
+    weight = ((disc.J_mean - disc.phi0) / (Jv - disc.phi0)) ** PENALTY_MARGIN_POWER
+    assert weight.max() > 2.0 and weight.min() < 0.7  # the state is far from homogeneous
+    h1, h2 = disc.grid.spacing
+    expected = 0.5 * beta * 0.5 * h1 * h2 * np.sum(weight * (s.J - Jv) ** 2)
+    assert disc.energy_terms(u1, u2)["penalty"] == pytest.approx(expected, rel=1e-12)
 
 
 def test_swelling_penalty_is_second_order_for_smooth_fields():

@@ -359,3 +359,55 @@ def test_the_means_of_displacement_and_pressure_stay_zero(monkeypatch):
     except Exception:  # the drift can make the run fail, as it did on 32 x 32
         drifted = np.inf
     assert drifted > 1e-9
+
+
+_SOFT = dict(phi_mean=0.3, chi=3.0, G=1e-3, K=1e-3, ell=2.0)
+_SOFT_RUN = dict(L=(8.0, 8.0), dx=0.5, seed=0, scheme="local", rtol=1e-5, atol=1e-7, progress=False,
+                 times=[0.0, 100.0, 500.0, 1000.0, 1200.0])
+
+
+def _uniform_penalty_weight(monkeypatch):
+    """The swelling penalty with weight 1 on every triangle (the scheme before the weight)."""
+    import gelphase.twod.local.scheme as scheme
+
+    weighted = scheme.LocalDiscretisation2D._penalty_deviation
+
+    def uniform(self, s):
+        d, _, _ = weighted(self, s)
+        return d, 1.0, np.inf
+
+    monkeypatch.setattr(scheme.LocalDiscretisation2D, "_penalty_deviation", uniform)
+
+
+def test_a_soft_network_separates_without_drying_a_triangle():
+    """A soft network (G = K = 1e-3, phi_mean 0.3) separates into network-rich domains with
+    phi ~ 0.94, i.e. nodal swellings 6 % above the dry limit phi0. With a penalty of the same
+    weight everywhere a triangle of such a domain reached J_T = phi0 at t = 1161 and the run
+    failed (test below); weighted by the margin to the dry limit, the run goes on: the free
+    energy falls at every output and every triangle stays wet."""
+    ds = simulate(_SOFT, **_SOFT_RUN)
+    assert ds.attrs["status"] == "complete"
+    phi = ds.phi.values
+    assert phi[-1].max() > 0.93  # the network-rich phase is nearly dry
+    F = ds.free_energy.values
+    assert np.all(np.diff(F) <= 1e-12 * np.abs(F[:-1]))
+    sim = Simulation2D(_SOFT, L=(8.0, 8.0), dx=0.5, t_end=1.0, scheme="local")
+    local = sim.disc.local
+    m1, m2 = local.Fbar
+    X1, X2 = sim.grid.coordinates()
+    L1, L2 = m1 * 8.0, m2 * 8.0
+    u1 = (ds.x.values[-1] - m1 * X1 + L1 / 2) % L1 - L1 / 2
+    u2 = (ds.y.values[-1] - m2 * X2 + L2 / 2) % L2 - L2 / 2
+    s = local.fields(u1 - u1.mean(), u2 - u2.mean())
+    assert s.J.min() > local.phi0 + 0.02  # the driest triangle
+
+
+@pytest.mark.slow
+def test_a_soft_network_dries_a_triangle_with_a_uniform_penalty(monkeypatch):
+    """The failure that the margin weight removes (test above): with weight 1 the same run stops
+    at t = 1161 when a triangle of a network-rich domain reaches the dry limit."""
+    from gelphase.simulation import SimulationError
+
+    _uniform_penalty_weight(monkeypatch)
+    with pytest.raises(SimulationError, match=r"simulation failed at t = 11\d\d\.\d+ .*step size underflow"):
+        simulate(_SOFT, **_SOFT_RUN)

@@ -91,11 +91,16 @@ from ..grid import ReferenceGrid
 from ..model import DEFAULT_COUPLE_MODULUS, check_nonnegative, principal_stretches, single_run_values
 from .mesh import TriangleMesh, shift
 
-__all__ = ["LocalDiscretisation2D", "LocalFields", "COMPLEX_STEP", "REACH", "FIELD_REACH", "N_EXTENDED",
+__all__ = ["LocalDiscretisation2D", "LocalFields", "COMPLEX_STEP", "PENALTY_MARGIN_POWER", "REACH",
+           "FIELD_REACH", "N_EXTENDED",
            "EXTENDED_FIELDS"]
 
 #: complex-step size of the derivatives
 COMPLEX_STEP = 1e-30
+#: the swelling penalty of a triangle is weighted by ((J_mean - phi0) / (Jv_T - phi0))^q, q this
+#: power, Jv_T the vertex mean of the nodal swellings: 1 at the homogeneous state, large where
+#: the network is nearly dry (docs/model2d.md section 11, "The penalty relative to the dry limit")
+PENALTY_MARGIN_POWER = 2
 #: the largest distance (grid steps along either axis) between a node and the nodes whose
 #: unknowns enter its equations in the extended system
 REACH = 3
@@ -157,10 +162,13 @@ class LocalDiscretisation2D:
     couple_modulus : float
         The couple-stress modulus ``eta >= 0`` of the network rotation gradient.
     swelling_penalty : float
-        ``beta >= 0`` of the penalty :math:`\tfrac\beta2\sum_T|T|(J_T - \bar J_{n,T})^2` on the
-        deviation of each triangle's swelling from the vertex mean of the nodal swellings
-        (default 0: none). It holds the triangle-swelling mode that the nodal swelling does not
-        see (docs/model2d.md section 11). For smooth fields the deviation is O(h) (a P1 gradient
+        ``beta >= 0`` of the penalty :math:`\tfrac\beta2\sum_T|T|\,w_T(J_T - \bar J_{n,T})^2` on
+        the deviation of each triangle's swelling from the vertex mean of the nodal swellings
+        (default 0: none), with the weight :math:`w_T = ((\bar J - \phi_0)/(\bar J_{n,T} -
+        \phi_0))^q` (:data:`PENALTY_MARGIN_POWER`), 1 at the homogeneous state and large where
+        the network is nearly dry. It holds the triangle-swelling mode that the nodal swelling
+        does not see, and keeps every triangle off the dry limit :math:`J_T = \phi_0`
+        (docs/model2d.md section 11). For smooth fields the deviation is O(h) (a P1 gradient
         is the derivative at an edge midpoint, not at the centroid), so the penalty is a
         consistent O(h^2) change of the energy, of the order of the scheme's own error.
     """
@@ -272,9 +280,18 @@ class LocalDiscretisation2D:
             out["rotation"] = 0.5 * self.couple_modulus * W * np.sum(g1 * g1 + g2 * g2)
         out["penalty"] = 0.0 * A
         if self.swelling_penalty > 0.0:
-            d = s.J - m.vertex_mean(s.Jn)
-            out["penalty"] = 0.5 * self.swelling_penalty * W * np.sum(d * d)
+            d, weight, _ = self._penalty_deviation(s)
+            out["penalty"] = 0.5 * self.swelling_penalty * W * np.sum(weight * d * d)
         return out
+
+    def _penalty_deviation(self, s: LocalFields) -> tuple[Any, Any, Any]:
+        """Per triangle: the deviation ``J_T - Jv_T`` of the swelling from the vertex mean of the
+        nodal swellings, the penalty's weight ``((J_mean - phi0) / (Jv_T - phi0))^q``
+        (:data:`PENALTY_MARGIN_POWER` q) and the margin ``Jv_T - phi0`` to the dry limit."""
+        Jv = self.mesh.vertex_mean(s.Jn)
+        margin = Jv - self.phi0
+        weight = ((self.J_mean - self.phi0) / margin) ** PENALTY_MARGIN_POWER
+        return s.J - Jv, weight, margin
 
     def free_energy(self, u1: NDArray, u2: NDArray) -> Any:
         r""":math:`\Psi_h` (per unit depth; complex for complex input, for complex-step checks)."""
@@ -316,8 +333,10 @@ class LocalDiscretisation2D:
         if p is not None:
             adj_Jn = adj_Jn - A * p
         if self.swelling_penalty > 0.0:
-            dev = self.swelling_penalty * W * (s.J - m.vertex_mean(s.Jn))
-            adj_Jn = adj_Jn - m.vertex_mean_adjoint(dev)
+            d, weight, margin = self._penalty_deviation(s)
+            dev = self.swelling_penalty * W * weight * d
+            # d(weight)/dJv = -PENALTY_MARGIN_POWER weight / margin
+            adj_Jn = adj_Jn - m.vertex_mean_adjoint(dev * (1.0 + 0.5 * PENALTY_MARGIN_POWER * d / margin))
         adj_J = W * eJ + m.nodal_mean_adjoint(adj_Jn)
         if self.swelling_penalty > 0.0:
             adj_J = adj_J + dev
