@@ -212,7 +212,7 @@ def test_confined_x2_independent_local_run_converges_to_the_1d_model():
     assert min(changes) > 0.05  # the profile has evolved
     assert errors[-1] < 1e-3 * J_bar
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
-    # measured: errors 6.1e-3, 1.06e-3, 2.35e-4 (h = 0.625, 0.3125, 0.156), orders 2.52, 2.17:
+    # measured: errors 7.2e-3, 1.21e-3, 2.58e-4 (h = 0.625, 0.3125, 0.156), orders 2.57, 2.23:
     # second order, pre-asymptotic on the coarsest grid
     assert 1.8 < orders[0] < 2.7 and 1.8 < orders[1] < 2.3, (errors, orders)
 
