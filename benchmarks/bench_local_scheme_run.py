@@ -16,12 +16,18 @@ The script prints, at every output time (10 per decade):
     OMP_NUM_THREADS=1 python benchmarks/bench_local_scheme_run.py [--n 32] [--t-end 1e6]
         [--penalty 0.1] [--ell 2] [--G 0.05] [--seed 0] [--linear-solver superlu|pardiso]
         [--factor-precision double|single] [--max-order 5] [--c-change 0.6]
-        [--output run.nc]
+        [--refresh 8] [--breakdown] [--output run.nc]
+
+``--breakdown`` also prints, per factorisation slot (the steps' and the equilibrium solves'),
+the numbers and wall times of assemblies, factorisations and preconditioner applications (the
+latter including the factorisations they trigger), and the time in the equilibrium solves.
 """
 
 from __future__ import annotations
 
 import argparse
+import collections
+import time
 
 import numpy as np
 
@@ -50,6 +56,53 @@ def report(ds) -> None:
           "(* = free energy rises)")
 
 
+def instrument(refresh: int | None) -> tuple[dict, dict]:
+    """Wrap the local problem's assembly, factorisation and preconditioner, and the equilibrium
+    solves, to count their calls and times per slot; set the GMRES refresh threshold."""
+    import gelphase.twod.integrator as integrator
+    import gelphase.twod.local.problem as problem
+
+    times, counts = collections.defaultdict(float), collections.Counter()
+    cls = problem.LocalProblem2D
+
+    def timed(name_of, function):
+        def wrapper(self, *args, **kwargs):
+            name = name_of(self, *args)
+            t0 = time.perf_counter()
+            out = function(self, *args, **kwargs)
+            times[name] += time.perf_counter() - t0
+            counts[name] += 1
+            return out
+        return wrapper
+
+    def slot_name(kind):
+        return lambda self, slot, *args: f"{kind} ({'equilibrium' if slot is self._factors['equilibrium'] else 'step'})"
+
+    cls._assemble = timed(slot_name("assembly"), cls._assemble)
+    cls._factorise = timed(slot_name("factorisation"), cls._factorise)
+    cls.precondition = timed(
+        lambda self, x, c: f"preconditioner ({'equilibrium' if c == 0.0 else 'step'})", cls.precondition)
+    solve = integrator.consistent_state
+
+    def consistent_state(*args, **kwargs):
+        t0 = time.perf_counter()
+        out = solve(*args, **kwargs)
+        times["equilibrium solves"] += time.perf_counter() - t0
+        counts["equilibrium solves"] += 1
+        return out
+
+    integrator.consistent_state = consistent_state
+    if refresh is not None:
+        init = cls.__init__
+
+        def __init__(self, *args, **kwargs):
+            init(self, *args, **kwargs)
+            self.refresh = refresh
+
+        cls.__init__ = __init__
+    return times, counts
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=32, help="grid points per axis (dx = 0.5)")
@@ -64,8 +117,12 @@ def main() -> None:
                     help="highest NDF order (default: the scheme's own, 5)")
     ap.add_argument("--c-change", type=float, default=None,
                     help="relative change of c that refactorises (default: the scheme's C_CHANGE)")
+    ap.add_argument("--refresh", type=int, default=None,
+                    help="GMRES iterations above which a slot refactorises (default: the scheme's, 8)")
+    ap.add_argument("--breakdown", action="store_true", help="counts and times per factorisation slot")
     ap.add_argument("--output", default=None, help="netCDF file to keep the run in")
     args = ap.parse_args()
+    times, counts = instrument(args.refresh) if args.breakdown or args.refresh is not None else ({}, {})
     if args.c_change is not None:
         import gelphase.twod.local.problem as problem
 
@@ -81,6 +138,10 @@ def main() -> None:
         print(f"failed: {exc}")
         ds = exc.dataset
     report(ds)
+    if args.breakdown:
+        print(f"{'':34} {'calls':>7} {'wall s':>8}")
+        for name in sorted(times):
+            print(f"{name:34} {counts[name]:7d} {times[name]:8.1f}")
 
 
 if __name__ == "__main__":
