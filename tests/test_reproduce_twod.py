@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import re
 
 import numpy as np
@@ -111,3 +112,47 @@ def test_2d_part_of_reproduce_end_to_end(tmp_path):
     text = " ".join(twod_section(collated).paragraphs)
     assert (f"1 of {status.size} runs stopped before t_end and are left out of the statistics: "
             f"ell = {first['ell']:g}, phi_mean = {first['phi_mean']:g}, G = {first['G']:g} (1).") in text
+
+
+def test_2d_section_states_arrest_and_the_1d_length_from_the_data(tmp_path):
+    """The arrest paragraph counts the separated points whose every realisation arrested, per
+    ell, and compares their length with the 1D L_patt of a collated 1D sweep at the same
+    phi_mean, ell and G; with no arrested point it says so."""
+    import xarray as xr
+
+    from gelphase.reproduce import load_collated
+    from gelphase.reproduce.twod import twod_section, twod_table
+
+    out = tmp_path / "out"
+    rp.reproduce(out, TINY_2D, serial=True, progress=False, log=lambda m: None)
+    collated = load_collated(out / "data" / "tiny" / "fig11_twod")
+    rows = twod_table(collated)
+    separated = [r for r in rows if r["morphology"] not in ("uniform", "no data")]
+    assert separated  # the tiny scale has a separating point
+    collated["arrested_mean"] = xr.zeros_like(collated["arrested_mean"])
+    text = " ".join(twod_section(collated).paragraphs)
+    assert "Arrest: no separated point has arrested by t_end" in text
+    # one separated point arrested, and a 1D sweep with its L_patt at that point
+    first = separated[0]
+    arrested = collated["arrested_mean"].values.copy()
+    idx = tuple(int(np.flatnonzero(np.isclose(collated[d].values, first[d]))[0])
+                for d in collated["arrested_mean"].dims)
+    arrested[idx] = 1.0
+    collated["arrested_mean"] = (collated["arrested_mean"].dims, arrested)
+    G = collated["G"].values
+    one_d = xr.Dataset({"pattern_length_mean": (("G", "time"), np.full((G.size, 2), 2.0))},
+                       coords={"G": G, "time": [1.0, 2.0]})
+    one_d["pattern_length_mean"][:, -1] = 4.0  # the last time counts
+    text = " ".join(twod_section(collated, one_d).paragraphs)
+    assert (f"Arrest: 1 of {len(separated)} separated points arrested (the domain counts of every "
+            f"realisation unchanged to t_end; gelphase.analysis.arrest_time): ell = 2: 1 of "
+            f"{len(separated)}.") in text
+    ratio = first["length"] / 4.0
+    assert (f"Their 2D length is {ratio:.2f} to {ratio:.2f} times the 1D L_patt at the same "
+            f"parameters (1 point at phi_mean = {first['phi_mean']:g}, ell = 2).") in text
+    # a 1D sweep made at another phi_mean (a base value, not an axis) is not compared
+    one_d.attrs["sweep"] = json.dumps({"parameters": {"phi_mean": first["phi_mean"] + 0.05, "ell": 2.0}})
+    text = " ".join(twod_section(collated, one_d).paragraphs)
+    assert "Their 2D length is" not in text
+    one_d.attrs["sweep"] = json.dumps({"parameters": {"phi_mean": first["phi_mean"], "ell": 2.0}})
+    assert "Their 2D length is" in " ".join(twod_section(collated, one_d).paragraphs)

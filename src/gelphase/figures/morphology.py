@@ -445,8 +445,19 @@ def _check_one_d(ds: Any) -> xr.Dataset:
 
 
 def _one_d_at(one_d: xr.Dataset, point: Mapping[str, Any]) -> xr.Dataset | None:
-    """The 1D sweep at the parameters of a 2D selection (flux A), or None if it has no such point."""
+    """The 1D sweep at the parameters of a 2D selection (flux A), or None if it has no such point
+    (a dimension without the point's value, or a base value of the 1D sweep that differs)."""
     ds = one_d
+    base = _point_values(ds)
+    for name, value in point.items():
+        if name in ds.dims or name not in base:
+            continue
+        mine = base[name]
+        if isinstance(value, (int, float)) and isinstance(mine, (int, float)):
+            if not np.isclose(float(mine), float(value), rtol=1e-9, atol=0.0):
+                return None
+        elif mine != value:
+            return None
     for dim in list(ds.dims):
         if dim in ("G", "realisation", "time"):
             continue

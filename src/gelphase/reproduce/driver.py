@@ -183,7 +183,7 @@ def reproduce(directory: str | os.PathLike, scale: Scale | str = "demo", *,
         stem = "fig11_two_dimensions"
         written.append(_save(figure11_twod(collated["fig11_twod"], runs11,
                                            collated.get("fig8_coarsening")), out, stem, log))
-        sections.append(twod_section(collated["fig11_twod"], figure=stem))
+        sections.append(twod_section(collated["fig11_twod"], collated.get("fig8_coarsening"), figure=stem))
 
     if scale.figures and 8 in figures:  # a slice of figure 8: L_patt against the smaller scales
         from .slice import other_scales, slice_section

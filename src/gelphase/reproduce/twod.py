@@ -10,7 +10,9 @@ the collated data into the report's statement:
   realisations share it), the domain counts of both phases, the pattern length ``2 pi / k_peak`` (lab frame),
   the arrested fraction, and the 2D linear prediction (growth rate and ``2 pi / k*``,
   :mod:`gelphase.twod.stability` with the runs' couple modulus);
-* :func:`twod_section`: the table and the plain statement of what 2D shows that 1D cannot.
+* :func:`twod_section`: the table and the plain statement of what 2D shows that 1D cannot,
+  which points arrested and, given a collated 1D sweep at the same parameters, their length
+  against the 1D ``L_patt``.
 """
 
 from __future__ import annotations
@@ -101,8 +103,8 @@ def _failures(collated: xr.Dataset) -> str:
         if n:
             where.append(", ".join(f"{d} = {point[d]:g}" for d in dims) + f" ({n})")
     return (f"{failed} of {status.size} runs stopped before t_end and are left out of the "
-            f"statistics: {'; '.join(where)}. The 2D solver stops when GMRES no longer converges "
-            "in strongly separated states of soft networks (docs/model2d.md, section 10).")
+            f"statistics: {'; '.join(where)}. Each run's file says when and why (its attribute "
+            "`error`).")
 
 
 def _resolution(separated: list[dict[str, Any]]) -> str:
@@ -122,6 +124,57 @@ def _resolution(separated: list[dict[str, Any]]) -> str:
         "thin part of the reference cell, one or two grid points wide (docs/twod.md, "
         "'Resolution'). Interface positions, lengths and domain counts of such runs are those of "
         "the grid, not converged values.")
+
+
+def _one_d_length(one_d: xr.Dataset | None, row: dict[str, Any]) -> float:
+    """The 1D pattern length ``L_patt`` at the last time of a collated 1D sweep at the row's
+    phi_mean, ell and G and chi = 3 (NaN where the 1D sweep has no such point)."""
+    if one_d is None or "pattern_length_mean" not in one_d:
+        return math.nan
+    from ..figures.morphology import _one_d_at
+
+    point = {"chi": 3.0} | {k: row[k] for k in ("phi_mean", "ell") if k in row}
+    try:
+        at = _one_d_at(one_d, point)
+    except ValueError:
+        return math.nan
+    if at is None or "G" not in at.dims:
+        return math.nan
+    near = np.isclose(at["G"].values.astype(float), float(row.get("G", math.nan)), rtol=1e-9, atol=0.0)
+    if not near.any():
+        return math.nan
+    values = at["pattern_length_mean"].isel(G=int(np.flatnonzero(near)[0]))
+    values = values.isel(time=-1) if "time" in values.dims else values
+    return float(values.values)
+
+
+def _arrest(separated: list[dict[str, Any]], one_d: xr.Dataset | None) -> str:
+    """How many separated points arrested (every realisation's domain count unchanged to
+    t_end), per ell, and their length against the 1D L_patt at the same parameters."""
+    if not separated:
+        return ""
+    by_ell: dict[float, list[dict[str, Any]]] = {}
+    for r in separated:
+        by_ell.setdefault(r.get("ell", math.nan), []).append(r)
+    arrested = [r for r in separated if r["arrested"] == 1.0]
+    if not arrested:
+        return ("Arrest: no separated point has arrested by t_end (a domain count still changes; "
+                "gelphase.analysis.arrest_time), so the morphologies are those of a separated, "
+                "coarsening state.")
+    counts = "; ".join(f"ell = {ell:g}: {sum(r['arrested'] == 1.0 for r in rows)} of {len(rows)}"
+                       for ell, rows in sorted(by_ell.items(), reverse=True))
+    text = (f"Arrest: {len(arrested)} of {len(separated)} separated points arrested (the domain "
+            f"counts of every realisation unchanged to t_end; gelphase.analysis.arrest_time): "
+            f"{counts}.")
+    ratios = [(r, r["length"] / _one_d_length(one_d, r)) for r in arrested]
+    ratios = [(r, x) for r, x in ratios if math.isfinite(x)]
+    if ratios:
+        values = [x for _, x in ratios]
+        where = sorted({f"phi_mean = {r['phi_mean']:g}, ell = {r['ell']:g}" for r, _ in ratios})
+        text += (f" Their 2D length is {min(values):.2f} to {max(values):.2f} times the 1D "
+                 f"L_patt at the same parameters ({len(values)} point{'s' if len(values) > 1 else ''} at "
+                 f"{'; '.join(where)}).")
+    return text
 
 
 def _fmt(x: float, spec: str = ".3g") -> str:
@@ -173,12 +226,11 @@ def twod_section(collated: xr.Dataset, one_d: xr.Dataset | None = None,
         f"linearly stable points separated. "
         + (f"The 2D pattern length at t_end is {min(ratios):.2f} to {max(ratios):.2f} times the "
            f"fastest-growing wavelength 2 pi / k* of the 2D analysis." if ratios else ""),
+        _arrest(separated, one_d),
         _failures(collated),
         _resolution(separated),
-        "Limits: the cells hold a few pattern wavelengths only and the runs stop long before the "
-        "1D runs do (the 2D solver's cost grows with the sharpness of the interfaces, "
-        "docs/model2d.md section 10); arrest in 2D is not established by these runs, and the "
-        "morphologies are those of the early, separated state.",
+        "Limits: the cells hold a few pattern wavelengths only, and a length that reaches the "
+        "cell's size is set by the cell.",
     ]
     return ReportSection(
         title="Two dimensions: morphology and pattern length (beyond the paper)",
