@@ -92,8 +92,7 @@ from ..model import DEFAULT_COUPLE_MODULUS, check_nonnegative, principal_stretch
 from .mesh import TriangleMesh, shift
 
 __all__ = ["LocalDiscretisation2D", "LocalFields", "COMPLEX_STEP", "PENALTY_MARGIN_POWER", "REACH",
-           "FIELD_REACH", "N_EXTENDED",
-           "EXTENDED_FIELDS"]
+           "FIELD_REACH", "N_EXTENDED", "EXTENDED_FIELDS"]
 
 #: complex-step size of the derivatives
 COMPLEX_STEP = 1e-30
