@@ -116,8 +116,9 @@ def test_2d_part_of_reproduce_end_to_end(tmp_path):
 
 def test_2d_section_states_arrest_and_the_1d_length_from_the_data(tmp_path):
     """The arrest paragraph counts the separated points whose every realisation arrested, per
-    ell, and compares their length with the 1D L_patt of a collated 1D sweep at the same
-    phi_mean, ell and G; with no arrested point it says so."""
+    ell; it says how many of them had coarsened to one domain of each phase (the cell's size),
+    and compares the length of the others with the 1D L_patt of a collated 1D sweep at the
+    same phi_mean, ell and G; with no arrested point it says so."""
     import xarray as xr
 
     from gelphase.reproduce import load_collated
@@ -132,13 +133,19 @@ def test_2d_section_states_arrest_and_the_1d_length_from_the_data(tmp_path):
     collated["arrested_mean"] = xr.zeros_like(collated["arrested_mean"])
     text = " ".join(twod_section(collated).paragraphs)
     assert "Arrest: no separated point has arrested by t_end" in text
-    # one separated point arrested, and a 1D sweep with its L_patt at that point
+    # one separated point arrested, with three network-rich domains at t_end
     first = separated[0]
-    arrested = collated["arrested_mean"].values.copy()
     idx = tuple(int(np.flatnonzero(np.isclose(collated[d].values, first[d]))[0])
-                for d in collated["arrested_mean"].dims)
-    arrested[idx] = 1.0
-    collated["arrested_mean"] = (collated["arrested_mean"].dims, arrested)
+                for d in ("ell", "phi_mean", "G"))
+
+    def set_at(name, value, last_time=False):
+        values = collated[name].values.copy()
+        at = idx + ((-1,) if last_time else ())
+        values[at] = value
+        collated[name] = (collated[name].dims, values)
+
+    set_at("arrested_mean", 1.0)
+    set_at("network_domain_count_mean", 3.0, last_time=True)
     G = collated["G"].values
     one_d = xr.Dataset({"pattern_length_mean": (("G", "time"), np.full((G.size, 2), 2.0))},
                        coords={"G": G, "time": [1.0, 2.0]})
@@ -147,12 +154,20 @@ def test_2d_section_states_arrest_and_the_1d_length_from_the_data(tmp_path):
     assert (f"Arrest: 1 of {len(separated)} separated points arrested (the domain counts of every "
             f"realisation unchanged to t_end; gelphase.analysis.arrest_time): ell = 2: 1 of "
             f"{len(separated)}.") in text
+    assert "the size of the cell" not in text
     ratio = first["length"] / 4.0
-    assert (f"Their 2D length is {ratio:.2f} to {ratio:.2f} times the 1D L_patt at the same "
-            f"parameters (1 point at phi_mean = {first['phi_mean']:g}, ell = 2).") in text
+    assert (f"The length of those arrested with several domains is {ratio:.2f} to {ratio:.2f} "
+            f"times the 1D L_patt at the same parameters (1 point at phi_mean = "
+            f"{first['phi_mean']:g}, ell = 2).") in text
     # a 1D sweep made at another phi_mean (a base value, not an axis) is not compared
     one_d.attrs["sweep"] = json.dumps({"parameters": {"phi_mean": first["phi_mean"] + 0.05, "ell": 2.0}})
-    text = " ".join(twod_section(collated, one_d).paragraphs)
-    assert "Their 2D length is" not in text
+    assert "times the 1D L_patt" not in " ".join(twod_section(collated, one_d).paragraphs)
     one_d.attrs["sweep"] = json.dumps({"parameters": {"phi_mean": first["phi_mean"], "ell": 2.0}})
-    assert "Their 2D length is" in " ".join(twod_section(collated, one_d).paragraphs)
+    assert "times the 1D L_patt" in " ".join(twod_section(collated, one_d).paragraphs)
+    # coarsened to one domain of each phase: the cell's arrest, not compared with 1D
+    set_at("network_domain_count_mean", 1.0, last_time=True)
+    set_at("domain_count_mean", 1.0, last_time=True)
+    text = " ".join(twod_section(collated, one_d).paragraphs)
+    assert ("1 of them had coarsened to one domain of each phase, the size of the cell: their "
+            "arrest is the cell's, not the network's. None arrested with several domains.") in text
+    assert "times the 1D L_patt" not in text

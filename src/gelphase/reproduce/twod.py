@@ -148,9 +148,15 @@ def _one_d_length(one_d: xr.Dataset | None, row: dict[str, Any]) -> float:
     return float(values.values)
 
 
+def _cell_sized(row: dict[str, Any]) -> bool:
+    """One domain of each phase: the pattern has coarsened to the cell's size."""
+    return row["domains"] <= 1 and row["network_domains"] <= 1
+
+
 def _arrest(separated: list[dict[str, Any]], one_d: xr.Dataset | None) -> str:
     """How many separated points arrested (every realisation's domain count unchanged to
-    t_end), per ell, and their length against the 1D L_patt at the same parameters."""
+    t_end), per ell; how many of them only because one domain of each phase was left (the cell's
+    size); and the length of the others against the 1D L_patt at the same parameters."""
     if not separated:
         return ""
     by_ell: dict[float, list[dict[str, Any]]] = {}
@@ -163,17 +169,26 @@ def _arrest(separated: list[dict[str, Any]], one_d: xr.Dataset | None) -> str:
                 "coarsening state.")
     counts = "; ".join(f"ell = {ell:g}: {sum(r['arrested'] == 1.0 for r in rows)} of {len(rows)}"
                        for ell, rows in sorted(by_ell.items(), reverse=True))
+    cell = [r for r in arrested if _cell_sized(r)]
+    held = [r for r in arrested if not _cell_sized(r)]
     text = (f"Arrest: {len(arrested)} of {len(separated)} separated points arrested (the domain "
             f"counts of every realisation unchanged to t_end; gelphase.analysis.arrest_time): "
             f"{counts}.")
-    ratios = [(r, r["length"] / _one_d_length(one_d, r)) for r in arrested]
+    if cell:
+        text += (f" {len(cell)} of them had coarsened to one domain of each phase, the size of the "
+                 "cell: their arrest is the cell's, not the network's. "
+                 + (f"{len(held)} arrested with several domains: "
+                    + "; ".join(f"ell = {ell:g}: {sum(r in held for r in rows)}"
+                                for ell, rows in sorted(by_ell.items(), reverse=True)) + "."
+                    if held else "None arrested with several domains."))
+    ratios = [(r, r["length"] / _one_d_length(one_d, r)) for r in held]
     ratios = [(r, x) for r, x in ratios if math.isfinite(x)]
     if ratios:
         values = [x for _, x in ratios]
         where = sorted({f"phi_mean = {r['phi_mean']:g}, ell = {r['ell']:g}" for r, _ in ratios})
-        text += (f" Their 2D length is {min(values):.2f} to {max(values):.2f} times the 1D "
-                 f"L_patt at the same parameters ({len(values)} point{'s' if len(values) > 1 else ''} at "
-                 f"{'; '.join(where)}).")
+        text += (f" The length of those arrested with several domains is {min(values):.2f} to "
+                 f"{max(values):.2f} times the 1D L_patt at the same parameters ({len(values)} "
+                 f"point{'s' if len(values) > 1 else ''} at {'; '.join(where)}).")
     return text
 
 
