@@ -54,3 +54,22 @@ def test_twod_morphology_sweep_file_is_valid(examples_dir):
     assert kwargs["L"] == [16.0, 16.0] and kwargs["dx"] == 0.5 and kwargs["base"] == "isotropic"
     assert kwargs["times"][-1] == pytest.approx(300.0)
     assert all(p.parameters.chi == 3.0 and p.parameters.stress == "variational" for p in spec.points())
+
+
+def test_twod_morphology_to_rest_sweep_file_has_the_same_points_with_the_local_scheme(examples_dir):
+    """examples/twod_morphology_local.toml: the points (and so the run seeds) of the spectral map,
+    one realisation each, run with the local scheme and PARDISO to t = 1e5."""
+    from gelphase.ensembles import load_sweep
+    from gelphase.ensembles.spec import run_seed
+
+    spectral = load_sweep(examples_dir / "twod_morphology.toml")
+    local = load_sweep(examples_dir / "twod_morphology_local.toml")
+    assert local.dims == 2 and local.name == "twod_morphology_local"
+    assert local.shape == spectral.shape and local.n_runs == 108
+    assert [p.id for p in local.points()] == [p.id for p in spectral.points()]
+    assert run_seed(local.sweep.seed, local.points()[0].id, 0) == run_seed(
+        spectral.sweep.seed, spectral.points()[0].id, 0)
+    kwargs = local.simulation_kwargs()
+    assert kwargs["scheme"] == "local" and kwargs["linear_solver"] == "pardiso"
+    assert kwargs["L"] == [16.0, 16.0] and kwargs["dx"] == 0.5
+    assert kwargs["times"][-1] == pytest.approx(1e5) and kwargs["times"][0] == 0.0
