@@ -235,3 +235,23 @@ def test_bad_input_names_the_parameter_and_what_was_expected():
     with pytest.raises(ParameterError, match="has no dimension phi_mean: morphology_map needs a sweep "
                        "with the axes phi_mean and G"):
         morphology_map(ds.isel(phi_mean=0), ell=2.0)
+
+
+def test_pattern_length_2d_draws_no_length_for_a_uniform_point():
+    """A uniform field's structure factor still peaks somewhere (noise): a point whose most
+    frequent morphology is uniform has no pattern length and is not drawn, whatever its
+    peak_wavelength."""
+    def marker_xs(ds):
+        ax = pattern_length_2d(ds, phi_mean=0.45, ell=2.0).axes[0]
+        return np.concatenate([np.asarray(l.get_xdata(), float) for l in ax.get_lines()
+                               if l.get_linestyle() == "None"])
+
+    ds = collated_2d()
+    assert np.any(np.isclose(marker_xs(ds), G[0]))  # drawn while it has a pattern
+    mode = ds.morphology_mode.values.copy()
+    i = int(np.flatnonzero(np.isclose(ds.phi_mean.values, 0.45))[0])
+    mode[0, i, 0, -1] = 0  # ell = 2, phi_mean = 0.45, the softest G: uniform at t_end
+    ds["morphology_mode"] = (ds.morphology_mode.dims, mode)
+    assert np.isfinite(ds.peak_wavelength.values[0, i, 0, :, -1]).all()
+    xs = marker_xs(ds)
+    assert xs.size > 0 and not np.any(np.isclose(xs, G[0]))

@@ -493,7 +493,8 @@ def pattern_length_2d(
 
     ``L_patt`` of a 2D run is its characteristic lab length ``2 pi / k_peak``
     (``peak_wavelength``) at ``time``: points with error bars, mean :math:`\pm` one sample
-    standard deviation over the complete realisations (NaN for uniform fields: not drawn);
+    standard deviation over the complete realisations (not drawn where the most frequent
+    morphology is uniform);
     filled where every realisation is arrested (``arrested_mean == 1``), open otherwise. The
     dashed line of the same colour is :math:`2\pi/k_*` of the 2D linear stability analysis
     (:func:`fastest_mode`: :func:`~gelphase.twod.stability.most_unstable_wavenumber`, lab
@@ -563,6 +564,11 @@ def pattern_length_2d(
             arrested = (np.asarray(d["arrested_mean"], dtype=float) == 1.0) if "arrested_mean" in d \
                 else np.zeros(G.size, bool)
             ok = np.isfinite(mean) & (mean > 0)
+            if "morphology_mode" in d:  # a uniform field's spectrum peaks somewhere too: no length
+                from ..twod.analysis import MORPHOLOGIES
+
+                mode = np.asarray(d["morphology_mode"].isel(time=k).values)
+                ok &= mode != MORPHOLOGIES.index("uniform")
             ax.errorbar(G[ok], mean[ok], yerr=std[ok], fmt="none", ecolor=colour, capsize=2,
                         elinewidth=0.8)
             labelled = False
