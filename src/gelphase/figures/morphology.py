@@ -551,6 +551,9 @@ def pattern_length_2d(
     G_fine = np.geomspace(G[0], G[-1], 120) if G.size > 1 else G
     groups = [(None, ds)] if by is None else [(v, ds.isel({by: i})) for i, v in
                                              enumerate(ds[by].values.tolist())]
+    from ..twod.analysis import MORPHOLOGIES
+
+    uniform = MORPHOLOGIES.index("uniform")
     with mpl.rc_context(PAPER_STYLE):
         if ax is None:
             fig = Figure(figsize=(3.8, 3.0), layout="constrained")
@@ -565,10 +568,7 @@ def pattern_length_2d(
                 else np.zeros(G.size, bool)
             ok = np.isfinite(mean) & (mean > 0)
             if "morphology_mode" in d:  # a uniform field's spectrum peaks somewhere too: no length
-                from ..twod.analysis import MORPHOLOGIES
-
-                mode = np.asarray(d["morphology_mode"].isel(time=k).values)
-                ok &= mode != MORPHOLOGIES.index("uniform")
+                ok &= np.asarray(d["morphology_mode"].isel(time=k).values) != uniform
             ax.errorbar(G[ok], mean[ok], yerr=std[ok], fmt="none", ecolor=colour, capsize=2,
                         elinewidth=0.8)
             labelled = False

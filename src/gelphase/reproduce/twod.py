@@ -159,33 +159,36 @@ def _arrest(separated: list[dict[str, Any]], one_d: xr.Dataset | None) -> str:
     size); and the length of the others against the 1D L_patt at the same parameters."""
     if not separated:
         return ""
-    by_ell: dict[float, list[dict[str, Any]]] = {}
-    for r in separated:
-        by_ell.setdefault(r.get("ell", math.nan), []).append(r)
     arrested = [r for r in separated if r["arrested"] == 1.0]
     if not arrested:
         return ("Arrest: no separated point has arrested by t_end (a domain count still changes; "
                 "gelphase.analysis.arrest_time), so the morphologies are those of a separated, "
                 "coarsening state.")
-    counts = "; ".join(f"ell = {ell:g}: {sum(r['arrested'] == 1.0 for r in rows)} of {len(rows)}"
-                       for ell, rows in sorted(by_ell.items(), reverse=True))
-    cell = [r for r in arrested if _cell_sized(r)]
     held = [r for r in arrested if not _cell_sized(r)]
+    ells = sorted({r.get("ell", math.nan) for r in separated}, reverse=True)
+
+    def per_ell(rows: list[dict[str, Any]], of: bool) -> str:
+        parts = []
+        for ell in ells:
+            n = sum(r.get("ell", math.nan) == ell for r in rows)
+            total = sum(r.get("ell", math.nan) == ell for r in separated)
+            parts.append(f"ell = {ell:g}: {n}" + (f" of {total}" if of else ""))
+        return "; ".join(parts)
+
     text = (f"Arrest: {len(arrested)} of {len(separated)} separated points arrested (the domain "
             f"counts of every realisation unchanged to t_end; gelphase.analysis.arrest_time): "
-            f"{counts}.")
-    if cell:
-        text += (f" {len(cell)} of them had coarsened to one domain of each phase, the size of the "
-                 "cell: their arrest is the cell's, not the network's. "
-                 + (f"{len(held)} arrested with several domains: "
-                    + "; ".join(f"ell = {ell:g}: {sum(r in held for r in rows)}"
-                                for ell, rows in sorted(by_ell.items(), reverse=True)) + "."
-                    if held else "None arrested with several domains."))
+            f"{per_ell(arrested, True)}.")
+    if len(held) < len(arrested):
+        text += (f" {len(arrested) - len(held)} of them had coarsened to one domain of each phase, "
+                 "the size of the cell: their arrest is the cell's, not the network's. "
+                 + (f"{len(held)} arrested with several domains: {per_ell(held, False)}." if held
+                    else "None arrested with several domains."))
     ratios = [(r, r["length"] / _one_d_length(one_d, r)) for r in held]
     ratios = [(r, x) for r, x in ratios if math.isfinite(x)]
     if ratios:
         values = [x for _, x in ratios]
-        where = sorted({f"phi_mean = {r['phi_mean']:g}, ell = {r['ell']:g}" for r, _ in ratios})
+        where = sorted({", ".join(f"{k} = {r[k]:g}" for k in ("phi_mean", "ell") if k in r)
+                        for r, _ in ratios})
         text += (f" The length of those arrested with several domains is {min(values):.2f} to "
                  f"{max(values):.2f} times the 1D L_patt at the same parameters ({len(values)} "
                  f"point{'s' if len(values) > 1 else ''} at {'; '.join(where)}).")
