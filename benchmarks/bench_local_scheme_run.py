@@ -119,6 +119,9 @@ def main() -> None:
                     help="relative change of c that refactorises (default: the scheme's C_CHANGE)")
     ap.add_argument("--refresh", type=int, default=None,
                     help="GMRES iterations above which a slot refactorises (default: the scheme's, 8)")
+    ap.add_argument("--equilibrium-refresh", type=int, default=None,
+                    help="GMRES iterations above which an equilibrium solve refactorises")
+    ap.add_argument("--equilibrium-precision", default=None, help="double or single equilibrium factors")
     ap.add_argument("--breakdown", action="store_true", help="counts and times per factorisation slot")
     ap.add_argument("--output", default=None, help="netCDF file to keep the run in")
     args = ap.parse_args()
@@ -127,6 +130,13 @@ def main() -> None:
         import gelphase.twod.local.problem as problem
 
         problem.C_CHANGE = args.c_change
+    if args.equilibrium_refresh is not None or args.equilibrium_precision is not None:
+        import gelphase.twod.local.problem as problem
+
+        if args.equilibrium_refresh is not None:
+            problem.EQUILIBRIUM_REFRESH = args.equilibrium_refresh
+        if args.equilibrium_precision is not None:
+            problem.EQUILIBRIUM_PRECISION = args.equilibrium_precision
     params = dict(phi_mean=0.4, chi=3.0, G=args.G, K=args.G, ell=args.ell)
     try:
         ds = simulate(params, L=(0.5 * args.n, 0.5 * args.n), dx=0.5, t_end=args.t_end,

@@ -31,9 +31,26 @@ def test_each_scale_with_a_2d_part_has_its_2d_sweep():
         assert [float(v) for v in spec.axes["phi_mean"]] == list(scale.twod_phi_mean)
         assert [float(v) for v in spec.axes["G=K"]] == list(scale.twod_G)
         assert spec.time.t_end == scale.twod_t_end
+        assert spec.time.per_decade == scale.twod_per_decade
+        assert (spec.grid.scheme or "spectral") == scale.twod_scheme
+        assert spec.grid.linear_solver == (scale.twod_linear_solver if scale.twod_scheme == "local" else None)
         assert spec.n_runs == (len(scale.twod_phi_mean) * len(scale.twod_G) * len(scale.twod_ell)
                                * scale.twod_realisations)
     assert "fig11_twod" not in rp.sweep_specs(rp.SCALES["paper-slice"])
+    # the paper scale's 2D part is the map to rest of examples/twod_morphology_local.toml
+    import tomllib
+    from pathlib import Path
+
+    example = tomllib.loads((Path(__file__).parents[1] / "examples" / "twod_morphology_local.toml").read_text())
+    spec = rp.sweep_specs(rp.SCALES["paper"])["fig11_twod"]
+    assert spec.grid.scheme == example["grid"]["scheme"] == "local"
+    assert spec.grid.linear_solver == example["grid"]["linear_solver"]
+    assert spec.time.t_end == example["time"]["t_end"] and spec.time.per_decade == example["time"]["per_decade"]
+    assert (spec.solver.rtol, spec.solver.atol) == (example["solver"]["rtol"], example["solver"]["atol"])
+    assert [float(v) for v in spec.axes["phi_mean"]] == example["axes"]["phi_mean"]
+    assert [float(v) for v in spec.axes["G=K"]] == example["axes"]["G=K"]
+    assert [float(v) for v in spec.axes["ell"]] == example["axes"]["ell"]
+    assert spec.grid.L == tuple(example["grid"]["L"]) and spec.grid.dx == example["grid"]["dx"]
     assert rp.sweeps_for([11]) == ["fig8_coarsening", "fig11_twod"]
 
 
@@ -57,6 +74,53 @@ def test_2d_cost_model_scales_with_points_time_and_stiffness():
                    for task in spec.tasks("."))
     assert est.core_seconds["fig11_twod"] == pytest.approx(expected)
     assert est.pending["fig11_twod"] == est.runs["fig11_twod"] == 30
+
+
+def test_2d_cost_model_of_the_local_scheme():
+    """The local scheme's runs: TWOD_LOCAL_SECONDS for a separating 32 x 32 run to t = 1e5 at
+    G = 0.05, growing as points**1.3 and log(t_end / 10); cheaper at ell = 0, dearer with SuperLU
+    and softer networks, a small fraction for a run that does not separate."""
+    from gelphase.reproduce.cost import (TWOD_LOCAL_ELL0_FRACTION, TWOD_LOCAL_G_EXPONENT,
+                                         TWOD_LOCAL_POINTS_EXPONENT, TWOD_LOCAL_QUIET_FRACTION,
+                                         TWOD_LOCAL_SECONDS, TWOD_LOCAL_SUPERLU_FACTOR)
+
+    def local(params, L=(16.0, 16.0), t_end=1e5, solver="pardiso"):
+        return run_cost_2d(params, L, 0.5, t_end, "local", solver)
+
+    base = {"G": 0.05}
+    assert local(base) == pytest.approx(TWOD_LOCAL_SECONDS)
+    assert local(base, L=(32.0, 32.0)) == pytest.approx(TWOD_LOCAL_SECONDS * 4 ** TWOD_LOCAL_POINTS_EXPONENT)
+    assert local(base, t_end=1e3) == pytest.approx(TWOD_LOCAL_SECONDS * 2 / 4)
+    assert local({"G": 1e-3}) == pytest.approx(TWOD_LOCAL_SECONDS * 50 ** TWOD_LOCAL_G_EXPONENT)
+    assert local({"G": 0.05, "ell": 0.0}) == pytest.approx(TWOD_LOCAL_ELL0_FRACTION * TWOD_LOCAL_SECONDS)
+    assert local(base, solver="superlu") == pytest.approx(TWOD_LOCAL_SUPERLU_FACTOR * TWOD_LOCAL_SECONDS)
+    quiet = dict(phi_mean=0.2, chi=3.0, G=0.05, K=0.05, ell=2.0)
+    assert local(quiet) == pytest.approx(TWOD_LOCAL_QUIET_FRACTION * TWOD_LOCAL_SECONDS)
+    # the paper scale's 2D sweep is estimated with it
+    spec = rp.sweep_specs(rp.SCALES["paper"])["fig11_twod"]
+    est = estimate_cost({"fig11_twod": spec})
+    expected = sum(local(task.parameters) for task in spec.tasks("."))
+    assert est.core_seconds["fig11_twod"] == pytest.approx(expected)
+
+
+def test_reproduce_refuses_a_2d_sweep_whose_sparse_lu_is_missing(tmp_path, monkeypatch):
+    """Without pypardiso the paper scale's local 2D sweep is refused before any run, naming
+    the scale, the sweep and the package; the cost estimate still works."""
+    import sys
+
+    monkeypatch.setitem(sys.modules, "pypardiso", None)  # import fails
+    scale = dataclasses.replace(TINY_2D, twod_scheme="local", twod_linear_solver="pardiso")
+    est = rp.reproduce(tmp_path / "out", scale, serial=True, progress=False, log=lambda m: None,
+                       estimate_only=True)["estimate"]
+    assert est.pending["fig11_twod"] == len(scale.twod_phi_mean) * len(scale.twod_G)
+    from gelphase.parameters import ParameterError
+
+    with pytest.raises(ParameterError) as err:
+        rp.reproduce(tmp_path / "out", scale, serial=True, progress=False, log=lambda m: None)
+    assert str(err.value).startswith(
+        "scale 'tiny', sweep fig11_twod: linear_solver = 'pardiso' needs the optional package "
+        "pypardiso (MKL PARDISO): pip install 'gelphase[pardiso]'")
+    assert not (tmp_path / "out" / "data" / "tiny" / "fig11_twod").exists()
 
 
 def _fastest_growth(phi_mean, G):

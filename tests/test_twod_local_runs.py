@@ -54,6 +54,31 @@ def test_local_scheme_bad_input():
         Simulation2D(PARAMS, **CELL, t_end=1.0, linear_solver="superlu")
 
 
+def test_step_and_equilibrium_factorisations_refresh_at_their_own_thresholds():
+    """A solve refactorises when the previous solve in its slot needed more GMRES iterations
+    than the slot's threshold: ``refresh`` for the steps, EQUILIBRIUM_REFRESH (higher: its
+    double-precision factorisation costs more solves) for the equilibrium solves."""
+    from gelphase.twod.local.problem import EQUILIBRIUM_REFRESH
+
+    assert EQUILIBRIUM_REFRESH > 8
+    problem = LocalProblem2D(PARAMS, ReferenceGrid(4.0, 4.0, 8, 8, ell=2.0), "isotropic", refresh=8)
+    rng = np.random.default_rng(3)
+    w = 1e-3 * rng.standard_normal((3, 8, 8))
+    b = np.full((8, 8), problem.J_mean)
+    x = rng.standard_normal((3, 8, 8))
+    for c, name, threshold in ((0.0, "equilibrium", EQUILIBRIUM_REFRESH), (0.5, "step", 8)):
+        problem.residual(w, b, c)
+        problem.precondition(x, c)  # the slot's first factorisation
+        slot = problem._factors[name]
+        for iterations, refactorised in ((threshold, False), (threshold + 1, True)):
+            problem.residual(w, b, c)  # closes the previous solve
+            slot.last_iterations = iterations
+            before = problem.factorisations
+            y = problem.precondition(x, c)
+            assert problem.factorisations == before + refactorised, (name, iterations)
+            assert np.all(np.isfinite(y))
+
+
 def test_pardiso_without_its_package_is_a_clear_error(monkeypatch):
     monkeypatch.setitem(sys.modules, "pypardiso", None)  # import fails as if not installed
     with pytest.raises(ParameterError, match=r"linear_solver = 'pardiso' needs the optional package pypardiso \(MKL PARDISO\): pip install 'gelphase\[pardiso\]'"):

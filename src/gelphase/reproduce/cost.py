@@ -8,6 +8,7 @@ done yet in a directory, :func:`format_estimate` tabulates it.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -18,7 +19,9 @@ import numpy as np
 from .. import ensembles
 
 __all__ = ["B1_SECONDS", "P1_SECONDS", "T_EXPONENT", "G_EXPONENT", "TWOD_SECONDS",
-           "TWOD_G_EXPONENT", "TWOD_SEPARATION", "TWOD_QUIET_FRACTION", "run_cost", "run_cost_2d", "CostEstimate", "estimate_cost",
+           "TWOD_G_EXPONENT", "TWOD_SEPARATION", "TWOD_QUIET_FRACTION",
+           "TWOD_LOCAL_SECONDS", "TWOD_LOCAL_G_EXPONENT", "TWOD_LOCAL_ELL0_FRACTION",
+           "TWOD_LOCAL_POINTS_EXPONENT", "TWOD_LOCAL_QUIET_FRACTION", "TWOD_LOCAL_SUPERLU_FACTOR", "run_cost", "run_cost_2d", "CostEstimate", "estimate_cost",
            "format_estimate"]
 
 
@@ -77,32 +80,63 @@ TWOD_G_EXPONENT = 0.4
 TWOD_SEPARATION = 7.0
 TWOD_QUIET_FRACTION = 0.02
 
+#: measured cost of a separating run of the local scheme with PARDISO (32 x 32, dx = 0.5, chi 3,
+#: ell 2, noise to t = 1e5, at G = K = 0.05), seconds: a fit ``C (G / 0.05)**-a`` of the 43
+#: separated ell = 2 runs of the morphology map to rest (C = 80 s, a = 0.16; docs/twod.md, "The
+#: morphology map to rest"); ell = 0 runs cost TWOD_LOCAL_ELL0_FRACTION of it (C = 30 s)
+TWOD_LOCAL_SECONDS = 80.0
+TWOD_LOCAL_G_EXPONENT = 0.16
+TWOD_LOCAL_ELL0_FRACTION = 0.4
+#: its cost grows about as log(t_end / 10) (the steps of those runs: half by t = 1e3, 88 % by
+#: 1e4), and as points**TWOD_LOCAL_POINTS_EXPONENT (a sparse LU of a 2D grid)
+TWOD_LOCAL_POINTS_EXPONENT = 1.3
+#: a local-scheme run that does not separate costs this fraction (the initial solve and about 50
+#: steps: 3-8 s of the map's runs)
+TWOD_LOCAL_QUIET_FRACTION = 0.08
+#: the local scheme's runs with SuperLU instead of PARDISO: its factorisations of 32 x 32 are
+#: 4.4 times slower (benchmarks/RESULTS.md, "Local P1 scheme")
+TWOD_LOCAL_SUPERLU_FACTOR = 4.4
+
 
 def run_cost_2d(params: Mapping[str, Any], L: tuple[float, float], dx: float | tuple[float, float],
-                t_end: float) -> float:
-    """Estimated wall time (s, one core) of one 2D run, scaled from the 2D benchmark case.
+                t_end: float, scheme: str = "spectral", linear_solver: str = "superlu") -> float:
+    """Estimated wall time (s, one core) of one 2D run, scaled from measured runs.
 
-    ``TWOD_SECONDS * (points / 1024) * (t_end / 300) * (G / 0.05)**-TWOD_G_EXPONENT`` (G taken
-    at least 1e-4): linear in the grid points (transforms of these sizes) and, once the
-    mixture has separated, in time (the step size stays about constant); times
-    ``TWOD_QUIET_FRACTION`` if the homogeneous state does not separate by ``t_end`` (largest
-    2D growth rate ``s_max`` with ``s_max t_end < TWOD_SEPARATION``: stable, or too slow to
-    leave the noise; :func:`gelphase.twod.stability.most_unstable_wavenumber`). A crude model
-    from a few measurements (``docs/reproduction.md``, figure 11).
+    Spectral scheme: ``TWOD_SECONDS * (points / 1024) * (t_end / 300) * (G /
+    0.05)**-TWOD_G_EXPONENT`` (G taken at least 1e-4): linear in the grid points (transforms of
+    these sizes) and, once the mixture has separated, in time (the step size stays about
+    constant). Local scheme: ``TWOD_LOCAL_SECONDS * (points / 1024)**TWOD_LOCAL_POINTS_EXPONENT
+    * log(t_end / 10) / log(1e4) * (G / 0.05)**-TWOD_LOCAL_G_EXPONENT``, times
+    ``TWOD_LOCAL_ELL0_FRACTION`` at ell = 0 and ``TWOD_LOCAL_SUPERLU_FACTOR`` with SuperLU. Either
+    times its quiet fraction if the homogeneous state does not separate by ``t_end`` (largest 2D
+    growth rate ``s_max`` with ``s_max t_end < TWOD_SEPARATION``: stable, or too slow to leave
+    the noise; :func:`gelphase.twod.stability.most_unstable_wavenumber`). A crude model from a
+    few measurements (``docs/reproduction.md``, figure 11).
     """
     from ..twod import stability as st2
 
     d1, d2 = (dx, dx) if np.ndim(dx) == 0 else dx
     points = (float(L[0]) / float(d1)) * (float(L[1]) / float(d2))
     G = max(float(params.get("G", 0.05)), 1e-4)
-    cost = TWOD_SECONDS * points / 1024.0 * max(float(t_end), 30.0) / 300.0 * (G / 0.05) ** -TWOD_G_EXPONENT
+    if scheme == "local":
+        cost = (TWOD_LOCAL_SECONDS * (points / 1024.0) ** TWOD_LOCAL_POINTS_EXPONENT
+                * math.log(max(float(t_end), 30.0) / 10.0) / math.log(1e4)
+                * (G / 0.05) ** -TWOD_LOCAL_G_EXPONENT)
+        if float(params.get("ell", 2.0)) == 0.0:
+            cost *= TWOD_LOCAL_ELL0_FRACTION
+        if linear_solver != "pardiso":
+            cost *= TWOD_LOCAL_SUPERLU_FACTOR
+        quiet = TWOD_LOCAL_QUIET_FRACTION
+    else:
+        cost = TWOD_SECONDS * points / 1024.0 * max(float(t_end), 30.0) / 300.0 * (G / 0.05) ** -TWOD_G_EXPONENT
+        quiet = TWOD_QUIET_FRACTION
     if "phi_mean" in params and "chi" in params:
         keep = {k: v for k, v in params.items() if k not in ("flux",)}
         keep.setdefault("stress", "variational")
         _, s_max = st2.most_unstable_wavenumber(keep, base=str(params.get("base", "isotropic")),
                                                direction=1)
         if not float(np.max(s_max)) * float(t_end) >= TWOD_SEPARATION:
-            cost *= TWOD_QUIET_FRACTION
+            cost *= quiet
     return cost
 
 
@@ -148,7 +182,8 @@ def estimate_cost(specs: Mapping[str, ensembles.SweepSpec], directory: str | os.
             pending[name] += 1
             if twod:
                 seconds[name] += run_cost_2d(task.parameters, spec.grid.L, spec.grid.dx,
-                                             spec.time.t_end or 300.0)
+                                             spec.time.t_end or 300.0, spec.grid.scheme or "spectral",
+                                             spec.grid.linear_solver or "superlu")
             else:
                 seconds[name] += run_cost(task.parameters, spec.grid.L, spec.grid.dx,
                                           spec.time.t_end or 1e5)

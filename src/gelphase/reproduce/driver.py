@@ -120,6 +120,7 @@ def reproduce(directory: str | os.PathLike, scale: Scale | str = "demo", *,
     log(format_estimate(est, n_workers))
     if estimate_only:
         return {"figures": [], "claims": [], "report": None, "estimate": est, "seconds": 0.0}
+    _check_linear_solvers(specs, scale)
     collated = run_sweeps(specs, data_dir, workers=workers, scheduler=scheduler, serial=serial,
                           progress=progress, log=log)
     data: dict[str, Any] = dict(collated)
@@ -204,6 +205,19 @@ def reproduce(directory: str | os.PathLike, scale: Scale | str = "demo", *,
     log(f"figures: {out}/ ({len(written)} figures, {seconds:.0f} s)")
     return {"figures": written, "claims": claims, "report": (md, htm), "estimate": est,
             "seconds": seconds}
+
+
+def _check_linear_solvers(specs: Mapping[str, Any], scale: Scale) -> None:
+    """A ParameterError before any run if a 2D sweep needs a sparse LU that is not installed."""
+    from ..twod.local.problem import check_linear_solver
+
+    for name, spec in specs.items():
+        solver = getattr(spec.grid, "linear_solver", None)
+        if spec.dims == 2 and solver is not None:
+            try:
+                check_linear_solver(solver)
+            except ParameterError as exc:
+                raise ParameterError(f"scale {scale.name!r}, sweep {name}: {exc}") from None
 
 
 def _run_statistics(collated: Mapping[str, xr.Dataset]) -> str:

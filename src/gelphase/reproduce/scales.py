@@ -75,6 +75,14 @@ class Scale:
         cell.
     twod_realisations : int
         Realisations per point of the 2D sweep.
+    twod_scheme : str
+        The 2D discretisation (``"spectral"``, or ``"local"``: the scheme that runs to rest,
+        ``docs/twod.md``, "The morphology map to rest").
+    twod_linear_solver : str
+        The sparse LU of the local scheme (``"superlu"``, or ``"pardiso"``, which needs the
+        optional package pypardiso); unused by the spectral scheme.
+    twod_per_decade : int
+        Output times per decade of the 2D runs.
     figures : tuple of int
         The figures this scale can draw (empty: all of them); ``reproduce`` draws these by
         default and refuses others.
@@ -115,6 +123,9 @@ class Scale:
     twod_G: tuple[float, ...] = ()
     twod_ell: tuple[float, ...] = ()
     twod_realisations: int = 1
+    twod_scheme: str = "spectral"
+    twod_linear_solver: str = "superlu"
+    twod_per_decade: int = 10
     figures: tuple[int, ...] = ()
     sweeps: tuple[str, ...] = ()
 
@@ -181,10 +192,12 @@ SCALES: dict[str, Scale] = {
                 "in the paper and are gelphase's choice"),
         stiffening_Jm=(10.0, 20.0, 50.0), stiffening_G=(1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3),
         stiffening_pattern_G=(1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3),
-        # the 2D part: the morphology map of examples/twod_morphology.toml
-        twod_L=16.0, twod_dx=0.5, twod_t_end=300.0,
+        # the 2D part: the morphology map to rest of examples/twod_morphology_local.toml
+        # (local scheme with PARDISO, t_end = 1e5), with 2 realisations
+        twod_L=16.0, twod_dx=0.5, twod_t_end=1e5,
         twod_phi_mean=(0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6),
         twod_G=(1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3), twod_ell=(2.0, 0.0), twod_realisations=2,
+        twod_scheme="local", twod_linear_solver="pardiso", twod_per_decade=5,
     ),
 }
 

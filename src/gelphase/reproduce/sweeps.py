@@ -62,14 +62,21 @@ def _spec(name: str, scale: Scale, parameters: dict[str, Any], axes: dict[str, l
 
 def _spec_2d(name: str, scale: Scale) -> ensembles.SweepSpec:
     """The 2D sweep of a scale: spinodal decomposition from noise in a square isotropic cell
-    (the 2D model: stress "variational", flux "A"; ``examples/twod_morphology.toml``)."""
+    (the 2D model: stress "variational", flux "A"; ``examples/twod_morphology.toml``, or
+    ``examples/twod_morphology_local.toml`` for a scale with the local scheme)."""
+    grid: dict[str, Any] = {"L": [float(scale.twod_L)] * 2, "dx": float(scale.twod_dx),
+                            "base": "isotropic"}
+    if scale.twod_scheme != "spectral":
+        grid["scheme"] = scale.twod_scheme
+        if scale.twod_scheme == "local":
+            grid["linear_solver"] = scale.twod_linear_solver
     return ensembles.parse_sweep({
         "sweep": {"name": name, "realisations": scale.twod_realisations, "seed": ROOT_SEED},
         "parameters": {"chi": 3.0, "stress": "variational"},
         "axes": {"ell": list(scale.twod_ell), "phi_mean": list(scale.twod_phi_mean),
                  "G=K": list(scale.twod_G)},
-        "grid": {"L": [float(scale.twod_L)] * 2, "dx": float(scale.twod_dx), "base": "isotropic"},
-        "time": {"t_end": float(scale.twod_t_end), "per_decade": 10},
+        "grid": grid,
+        "time": {"t_end": float(scale.twod_t_end), "per_decade": int(scale.twod_per_decade)},
         "initial": {"noise": 1e-3},
         "solver": {"rtol": 1e-5, "atol": 1e-7, "checkpoint_interval": 600.0},
     }, source=name)

@@ -53,7 +53,7 @@ from .scheme import N_EXTENDED, LocalDiscretisation2D, LocalFields
 from .sparse import GAUGE_ROWS, NewtonPattern, darcy_matrix
 
 __all__ = ["LocalProblem2D", "NodalFields", "LINEAR_SOLVERS", "DEFAULT_SWELLING_PENALTY", "DEFAULT_REFRESH",
-           "C_CHANGE", "EQUILIBRIUM_SHIFT", "MAX_ORDER", "INITIAL_BAND", "REUSE_ASSEMBLY", "FACTOR_PRECISIONS",
+           "C_CHANGE", "EQUILIBRIUM_SHIFT", "EQUILIBRIUM_REFRESH", "EQUILIBRIUM_PRECISION", "MAX_ORDER", "INITIAL_BAND", "REUSE_ASSEMBLY", "FACTOR_PRECISIONS",
            "ASSEMBLY_DERIVATIVE"]
 
 #: sparse LU factorisations of the Newton matrix: SuperLU (scipy, COLAMD ordering; the default)
@@ -65,6 +65,16 @@ LINEAR_SOLVERS = ("superlu", "pardiso")
 DEFAULT_SWELLING_PENALTY = 0.1
 #: a GMRES solve that needed more iterations than this refreshes the factorisation
 DEFAULT_REFRESH = 8
+#: the same threshold for the factorisation of the equilibrium solves (initial state, outputs).
+#: Higher than the steps': a double-precision factorisation costs 70-140 of its solves (64 x 64
+#: to 128 x 128), and a stale one still converges. On 64 x 64 to t = 2000, 40 instead of 8: 11
+#: instead of 15 equilibrium factorisations for 876 instead of 757 GMRES iterations, 73 s
+#: instead of 84 s in those solves, the same steps and outputs (benchmarks/RESULTS.md)
+EQUILIBRIUM_REFRESH = 40
+#: precision of the equilibrium factorisation: "double". Single-precision factors need twice
+#: the GMRES iterations and more factorisations in these solves to round-off, and cost more
+#: than they save (measured on 64 x 64: 92-95 s against 73-84 s; benchmarks/RESULTS.md)
+EQUILIBRIUM_PRECISION = "double"
 #: ... as does a step coefficient c that moved by more than this (relative). 0.6 rather than
 #: 0.3: on 64 x 64 to t = 2000 a sixth fewer factorisations (80 against 96 with orders up to 5,
 #: 83 against 98 with NDF2) for 0.5 % more GMRES iterations (benchmarks/RESULTS.md); each of
@@ -224,7 +234,8 @@ class LocalProblem2D:
         alternation of the triangle swellings under a fixed nodal mean, at an O(h^2) accuracy
         cost (``docs/model2d.md`` section 11).
     refresh : int
-        GMRES iterations above which the next solve refactorises.
+        GMRES iterations above which the next solve of a step refactorises (the equilibrium
+        solves use :data:`EQUILIBRIUM_REFRESH`).
     linear_solver : {"superlu", "pardiso"}
         The sparse LU (:data:`LINEAR_SOLVERS`). PARDISO factorises the 64 x 64 Newton matrix in
         3 s where SuperLU takes about 50 s (``benchmarks/RESULTS.md``); the two give the same run
@@ -236,8 +247,8 @@ class LocalProblem2D:
         give the same run to the Newton tolerance (not bit for bit), with half the memory and, with
         PARDISO on 64 x 64, 1.7 times faster factorisations and 4.5 times faster solves
         (``benchmarks/RESULTS.md``). The equilibrium factorisation (``c = 0``) stays in double
-        precision: in single precision its nearly undetermined pressure modes spoil the correction
-        (measured: the initial-state solve of the benchmark case fails).
+        precision (:data:`EQUILIBRIUM_PRECISION`): solved to round-off, it needs more GMRES
+        iterations with single-precision factors than it saves.
     """
 
     scheme = "local"
@@ -366,7 +377,8 @@ class LocalProblem2D:
         slot's first matrix, or makes a new one with ``analyse``)."""
         matrix = self._pattern.matrix(slot.matrix.data + (c - slot.c_assembled) * slot.c_matrix.data)
         if slot.lu is None:
-            dtype = np.float64 if slot is self._factors["equilibrium"] else _DTYPES[self.factor_precision]
+            dtype = (_DTYPES[EQUILIBRIUM_PRECISION] if slot is self._factors["equilibrium"]
+                     else _DTYPES[self.factor_precision])
             slot.lu = _FACTORISATIONS[self.linear_solver](dtype)
         slot.made = False
         analyses = slot.lu.analyses
@@ -389,7 +401,8 @@ class LocalProblem2D:
         self._current = name
         slot = self._factors[name]
         c_f = EQUILIBRIUM_SHIFT if c == 0.0 else float(c)
-        if not slot.made or slot.last_iterations > self.refresh:
+        refresh = EQUILIBRIUM_REFRESH if c == 0.0 else self.refresh
+        if not slot.made or slot.last_iterations > refresh:
             if self._w is None:
                 raise RuntimeError("LocalProblem2D.precondition before any residual: no Newton iterate")
             self._assemble(slot, self._w, self._b, c_f)
