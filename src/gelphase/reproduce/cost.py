@@ -88,7 +88,8 @@ TWOD_LOCAL_SECONDS = 80.0
 TWOD_LOCAL_G_EXPONENT = 0.16
 TWOD_LOCAL_ELL0_FRACTION = 0.4
 #: its cost grows about as log(t_end / 10) (the steps of those runs: half by t = 1e3, 88 % by
-#: 1e4), and as points**TWOD_LOCAL_POINTS_EXPONENT (a sparse LU of a 2D grid)
+#: 1e4), and as points**TWOD_LOCAL_POINTS_EXPONENT (the benchmark case to t = 2000 took 49 s
+#: on 32 x 32 and 287 s on 64 x 64: exponent 1.28; benchmarks/bench_local_scheme_run.py)
 TWOD_LOCAL_POINTS_EXPONENT = 1.3
 #: a local-scheme run that does not separate costs this fraction (the initial solve and about 50
 #: steps: 3-8 s of the map's runs)
