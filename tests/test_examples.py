@@ -73,3 +73,23 @@ def test_twod_morphology_to_rest_sweep_file_has_the_same_points_with_the_local_s
     assert kwargs["scheme"] == "local" and kwargs["linear_solver"] == "pardiso"
     assert kwargs["L"] == [16.0, 16.0] and kwargs["dx"] == 0.5
     assert kwargs["times"][-1] == pytest.approx(1e5) and kwargs["times"][0] == 0.0
+
+
+def test_twod_arrest_cell_size_sweep_doubles_the_cell_of_the_map(examples_dir):
+    """examples/twod_arrest_cell_size.toml: four points of the local map (phi_mean 0.4, ell 2)
+    with their run seeds, in a cell twice as wide, with the same scheme, times and tolerances."""
+    from gelphase.ensembles import load_sweep
+    from gelphase.ensembles.spec import run_seed
+
+    cell = load_sweep(examples_dir / "twod_arrest_cell_size.toml")
+    local = load_sweep(examples_dir / "twod_morphology_local.toml")
+    points = {p.id: p for p in local.points()}
+    assert cell.n_runs == 4 and all(p.id in points for p in cell.points())
+    assert [p.parameters.G for p in cell.points()] == [0.003, 0.01, 0.03, 0.1]
+    assert all(p.parameters.phi_mean == 0.4 and p.parameters.ell == 2.0 for p in cell.points())
+    assert run_seed(cell.sweep.seed, cell.points()[0].id, 0) == run_seed(
+        local.sweep.seed, cell.points()[0].id, 0)
+    a, b = cell.simulation_kwargs(), local.simulation_kwargs()
+    assert a["L"] == [2 * x for x in b["L"]] and a["dx"] == b["dx"]
+    for key in ("scheme", "linear_solver", "times", "rtol", "atol", "base", "noise"):
+        assert a[key] == b[key], key
