@@ -255,3 +255,31 @@ def test_pattern_length_2d_draws_no_length_for_a_uniform_point():
     assert np.isfinite(ds.peak_wavelength.values[0, i, 0, :, -1]).all()
     xs = marker_xs(ds)
     assert xs.size > 0 and not np.any(np.isclose(xs, G[0]))
+
+
+def test_pattern_length_2d_marks_points_that_reached_the_cells_size():
+    """Points whose pattern has one domain of each phase at the drawn time (mean counts) are
+    triangles, apart from the circles of patterns with several domains, with their own legend
+    entry; without counts in the dataset every point is a circle."""
+    from gelphase.twod.analysis import cell_sized
+
+    ds = collated_2d()
+    shape = (ELL.size, PHI.size, G.size, TIMES.size)
+    solvent, network = np.full(shape, 3.0), np.full(shape, 4.0)
+    solvent[0, 2, 1:, -1] = network[0, 2, 1:, -1] = 1.0  # ell 2, phi 0.45, G 0.01 and 0.1: one each
+    network[0, 2, 0, -1] = 1.0  # G 1e-3: one network-rich domain but 3 solvent-rich ones
+    dims = ("ell", "phi_mean", "G", "time")
+    ds["domain_count_mean"], ds["network_domain_count_mean"] = (dims, solvent), (dims, network)
+    ax = pattern_length_2d(ds, phi_mean=0.45, ell=2.0).axes[0]
+    mean = ds.sel(ell=2.0, phi_mean=0.45).isel(time=-1).peak_wavelength.mean("realisation").values
+    circles = [l for l in ax.get_lines() if l.get_marker() == "o"]
+    triangles = [l for l in ax.get_lines() if l.get_marker() == "^" and len(l.get_xdata())]
+    assert [list(l.get_xdata()) for l in triangles] == [[0.01, 0.1]]
+    np.testing.assert_allclose(triangles[0].get_ydata(), mean[1:])
+    assert sorted(x for l in circles for x in l.get_xdata()) == [0.001]
+    assert "one domain per phase (the cell's size)" in lines(ax)
+    # at an earlier time the counts are several: no triangle
+    early = pattern_length_2d(ds, phi_mean=0.45, ell=2.0, time=1).axes[0]
+    assert not [l for l in early.get_lines() if l.get_marker() == "^"]
+    np.testing.assert_array_equal(cell_sized([1.0, 1.0, 2.0, np.nan], [0.0, 1.0, 1.0, 1.0]),
+                                  [True, True, False, False])

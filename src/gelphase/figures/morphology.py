@@ -495,7 +495,10 @@ def pattern_length_2d(
     (``peak_wavelength``) at ``time``: points with error bars, mean :math:`\pm` one sample
     standard deviation over the complete realisations (not drawn where the most frequent
     morphology is uniform);
-    filled where every realisation is arrested (``arrested_mean == 1``), open otherwise. The
+    filled where every realisation is arrested (``arrested_mean == 1``), open otherwise; triangles
+    where the pattern had coarsened to one domain of each phase, the size of the cell
+    (:func:`~gelphase.twod.analysis.cell_sized` of the mean domain counts at ``time``), whose
+    length is the cell's. The
     dashed line of the same colour is :math:`2\pi/k_*` of the 2D linear stability analysis
     (:func:`fastest_mode`: :func:`~gelphase.twod.stability.most_unstable_wavenumber`, lab
     frame, the runs' base state, the fastest direction) where the homogeneous state is unstable. With ``one_d``, the mean ``pattern_length``
@@ -551,9 +554,10 @@ def pattern_length_2d(
     G_fine = np.geomspace(G[0], G[-1], 120) if G.size > 1 else G
     groups = [(None, ds)] if by is None else [(v, ds.isel({by: i})) for i, v in
                                              enumerate(ds[by].values.tolist())]
-    from ..twod.analysis import MORPHOLOGIES
+    from ..twod.analysis import MORPHOLOGIES, cell_sized
 
     uniform = MORPHOLOGIES.index("uniform")
+    cell_drawn = False
     with mpl.rc_context(PAPER_STYLE):
         if ax is None:
             fig = Figure(figsize=(3.8, 3.0), layout="constrained")
@@ -569,17 +573,24 @@ def pattern_length_2d(
             ok = np.isfinite(mean) & (mean > 0)
             if "morphology_mode" in d:  # a uniform field's spectrum peaks somewhere too: no length
                 ok &= np.asarray(d["morphology_mode"].isel(time=k).values) != uniform
+            at_k = d.isel(time=k)
+            cell = cell_sized(at_k["domain_count_mean"], at_k["network_domain_count_mean"]) \
+                if {"domain_count_mean", "network_domain_count_mean"} <= set(d) else np.zeros(G.size, bool)
             ax.errorbar(G[ok], mean[ok], yerr=std[ok], fmt="none", ecolor=colour, capsize=2,
                         elinewidth=0.8)
             labelled = False
             for filled in (True, False):  # filled: arrested; one labelled line per group
-                use = ok & (arrested == filled)
+                use = ok & (arrested == filled) & ~cell
                 if not use.any():
                     continue
                 ax.plot(G[use], mean[use], ls="none", marker="o", ms=4, color=colour,
                         markerfacecolor=colour if filled else "white",
                         label=None if labelled else label)
                 labelled = True
+            if (ok & cell).any():  # the cell's length, not the pattern's
+                ax.plot(G[ok & cell], mean[ok & cell], ls="none", marker="^", ms=4.5, color=colour,
+                        markerfacecolor="white", label=None if labelled else label)
+                cell_drawn = True
             point = _point_values(d)
             params = {k_: v for k_, v in point.items() if k_ not in tied}
             stiff = {name: G_fine for name in tied}
@@ -607,6 +618,9 @@ def pattern_length_2d(
                             label="1D" if by is None else f"1D, ${_symbol(by)} = {value:g}$")
         if len(groups) > 1:
             ax.plot([], [], ls="--", color="0.3", lw=1.0, label=r"$2\pi/k_*$ (2D linear)")
+        if cell_drawn:
+            ax.plot([], [], ls="none", marker="^", ms=4.5, color="0.3", markerfacecolor="white",
+                    label="one domain per phase (the cell's size)")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel(r"stiffness $\mathcal{G} = \mathcal{K}$" if "K" in tied else r"stiffness $\mathcal{G}$")

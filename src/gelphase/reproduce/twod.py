@@ -24,7 +24,7 @@ import numpy as np
 import xarray as xr
 
 from ..twod import stability as st2
-from ..twod.analysis import MORPHOLOGIES
+from ..twod.analysis import MORPHOLOGIES, cell_sized
 from ..twod.grid import RESOLVED_GRID_SCALE_FRACTION
 from .report import ReportSection
 
@@ -149,8 +149,9 @@ def _one_d_length(one_d: xr.Dataset | None, row: dict[str, Any]) -> float:
 
 
 def _cell_sized(row: dict[str, Any]) -> bool:
-    """One domain of each phase: the pattern has coarsened to the cell's size."""
-    return row["domains"] <= 1 and row["network_domains"] <= 1
+    """One domain of each phase: the pattern has coarsened to the cell's size
+    (:func:`gelphase.twod.analysis.cell_sized`)."""
+    return bool(cell_sized(row["domains"], row["network_domains"]))
 
 
 def _arrest(separated: list[dict[str, Any]], one_d: xr.Dataset | None) -> str:

@@ -133,6 +133,7 @@ __all__ = [
     "peak_wavelength",
     "anisotropy",
     "classify",
+    "cell_sized",
     "grid_spacings",
     "mean_stretches",
     "analyse",
@@ -1190,6 +1191,17 @@ class Morphology:
     def code(self) -> int:
         """Position of :attr:`kind` in :data:`MORPHOLOGIES`."""
         return MORPHOLOGIES.index(self.kind)
+
+
+def cell_sized(domain_count: ArrayLike, network_domain_count: ArrayLike) -> NDArray[np.bool_]:
+    """Where a separated pattern has coarsened to the size of its periodic cell: at most one
+    domain of each phase (``domain_count`` and ``network_domain_count``, e.g. the means over a
+    point's realisations; NaN counts are not cell-sized). Its length is then the cell's, and its
+    arrest the cell's, not the network's (``docs/twod.md``, "The morphology map to rest")."""
+    solvent = np.asarray(domain_count, dtype=float)
+    network = np.asarray(network_domain_count, dtype=float)
+    with np.errstate(invalid="ignore"):
+        return (solvent <= 1.0) & (network <= 1.0)
 
 
 def _decide(solvent: PhaseTopology, network: PhaseTopology, ratio: float, separated: bool) -> str:
