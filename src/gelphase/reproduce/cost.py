@@ -95,7 +95,8 @@ TWOD_LOCAL_POINTS_EXPONENT = 1.3
 #: steps: 3-8 s of the map's runs)
 TWOD_LOCAL_QUIET_FRACTION = 0.08
 #: the local scheme's runs with SuperLU instead of PARDISO: its factorisations of 32 x 32 are
-#: 4.4 times slower (benchmarks/RESULTS.md, "Local P1 scheme")
+#: 4.4 times slower (benchmarks/RESULTS.md, "Local P1 scheme"), taken for the whole run (an
+#: upper bound: the factorisations are not all of a run)
 TWOD_LOCAL_SUPERLU_FACTOR = 4.4
 
 
