@@ -69,7 +69,8 @@ DEFAULT_REFRESH = 8
 #: Higher than the steps': a double-precision factorisation costs 70-140 of its solves (64 x 64
 #: to 128 x 128), and a stale one still converges. On 64 x 64 to t = 2000, 40 instead of 8: 11
 #: instead of 15 equilibrium factorisations for 876 instead of 757 GMRES iterations, 73 s
-#: instead of 84 s in those solves, the same steps and outputs (benchmarks/RESULTS.md)
+#: instead of 84 s in those solves, the same steps and outputs; on 128 x 128 to t = 316 a wash
+#: (one factorisation fewer for 140 more iterations; benchmarks/RESULTS.md)
 EQUILIBRIUM_REFRESH = 40
 #: precision of the equilibrium factorisation: "double". Single-precision factors need twice
 #: the GMRES iterations and more factorisations in these solves to round-off, and cost more
