@@ -567,13 +567,13 @@ def pattern_length_2d(
             if len(groups) > 1 else ["C0"]
         for (value, d), colour in zip(groups, colours):
             label = "2D" if by is None else f"2D, ${_symbol(by)} = {value:g}$"
-            mean, std = _mean_std(d.isel(time=k), "peak_wavelength")
+            at_k = d.isel(time=k)
+            mean, std = _mean_std(at_k, "peak_wavelength")
             arrested = (np.asarray(d["arrested_mean"], dtype=float) == 1.0) if "arrested_mean" in d \
                 else np.zeros(G.size, bool)
             ok = np.isfinite(mean) & (mean > 0)
             if "morphology_mode" in d:  # a uniform field's spectrum peaks somewhere too: no length
-                ok &= np.asarray(d["morphology_mode"].isel(time=k).values) != uniform
-            at_k = d.isel(time=k)
+                ok &= np.asarray(at_k["morphology_mode"].values) != uniform
             cell = cell_sized(at_k["domain_count_mean"], at_k["network_domain_count_mean"]) \
                 if {"domain_count_mean", "network_domain_count_mean"} <= set(d) else np.zeros(G.size, bool)
             ax.errorbar(G[ok], mean[ok], yerr=std[ok], fmt="none", ecolor=colour, capsize=2,

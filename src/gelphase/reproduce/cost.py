@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from .. import ensembles
+from ..twod.schemes import DEFAULT_SCHEME
 
 __all__ = ["B1_SECONDS", "P1_SECONDS", "T_EXPONENT", "G_EXPONENT", "TWOD_SECONDS",
            "TWOD_G_EXPONENT", "TWOD_SEPARATION", "TWOD_QUIET_FRACTION",
@@ -101,7 +102,7 @@ TWOD_LOCAL_SUPERLU_FACTOR = 4.4
 
 
 def run_cost_2d(params: Mapping[str, Any], L: tuple[float, float], dx: float | tuple[float, float],
-                t_end: float, scheme: str = "spectral", linear_solver: str = "superlu") -> float:
+                t_end: float, scheme: str = "spectral", linear_solver: str | None = None) -> float:
     """Estimated wall time (s, one core) of one 2D run, scaled from measured runs.
 
     Spectral scheme: ``TWOD_SECONDS * (points / 1024) * (t_end / 300) * (G /
@@ -109,13 +110,15 @@ def run_cost_2d(params: Mapping[str, Any], L: tuple[float, float], dx: float | t
     these sizes) and, once the mixture has separated, in time (the step size stays about
     constant). Local scheme: ``TWOD_LOCAL_SECONDS * (points / 1024)**TWOD_LOCAL_POINTS_EXPONENT
     * log(t_end / 10) / log(1e4) * (G / 0.05)**-TWOD_LOCAL_G_EXPONENT``, times
-    ``TWOD_LOCAL_ELL0_FRACTION`` at ell = 0 and ``TWOD_LOCAL_SUPERLU_FACTOR`` with SuperLU. Either
+    ``TWOD_LOCAL_ELL0_FRACTION`` at ell = 0 and ``TWOD_LOCAL_SUPERLU_FACTOR`` with SuperLU
+    (``linear_solver`` None: the local scheme's default, :mod:`gelphase.twod.schemes`). Either
     times its quiet fraction if the homogeneous state does not separate by ``t_end`` (largest 2D
     growth rate ``s_max`` with ``s_max t_end < TWOD_SEPARATION``: stable, or too slow to leave
     the noise; :func:`gelphase.twod.stability.most_unstable_wavenumber`). A crude model from a
     few measurements (``docs/reproduction.md``, figure 11).
     """
     from ..twod import stability as st2
+    from ..twod.schemes import get_scheme
 
     d1, d2 = (dx, dx) if np.ndim(dx) == 0 else dx
     points = (float(L[0]) / float(d1)) * (float(L[1]) / float(d2))
@@ -126,7 +129,7 @@ def run_cost_2d(params: Mapping[str, Any], L: tuple[float, float], dx: float | t
                 * (G / 0.05) ** -TWOD_LOCAL_G_EXPONENT)
         if float(params.get("ell", 2.0)) == 0.0:
             cost *= TWOD_LOCAL_ELL0_FRACTION
-        if linear_solver != "pardiso":
+        if (linear_solver or get_scheme("local").settings["linear_solver"]) != "pardiso":
             cost *= TWOD_LOCAL_SUPERLU_FACTOR
         quiet = TWOD_LOCAL_QUIET_FRACTION
     else:
@@ -184,8 +187,8 @@ def estimate_cost(specs: Mapping[str, ensembles.SweepSpec], directory: str | os.
             pending[name] += 1
             if twod:
                 seconds[name] += run_cost_2d(task.parameters, spec.grid.L, spec.grid.dx,
-                                             spec.time.t_end or 300.0, spec.grid.scheme or "spectral",
-                                             spec.grid.linear_solver or "superlu")
+                                             spec.time.t_end or 300.0, spec.grid.scheme or DEFAULT_SCHEME,
+                                             spec.grid.linear_solver)
             else:
                 seconds[name] += run_cost(task.parameters, spec.grid.L, spec.grid.dx,
                                           spec.time.t_end or 1e5)

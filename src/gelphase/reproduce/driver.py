@@ -212,10 +212,9 @@ def _check_linear_solvers(specs: Mapping[str, Any], scale: Scale) -> None:
     from ..twod.local.problem import check_linear_solver
 
     for name, spec in specs.items():
-        solver = getattr(spec.grid, "linear_solver", None)
-        if spec.dims == 2 and solver is not None:
+        if spec.grid.linear_solver is not None:  # a setting of 2D local-scheme sweeps only
             try:
-                check_linear_solver(solver)
+                check_linear_solver(spec.grid.linear_solver)
             except ParameterError as exc:
                 raise ParameterError(f"scale {scale.name!r}, sweep {name}: {exc}") from None
 

@@ -148,12 +148,6 @@ def _one_d_length(one_d: xr.Dataset | None, row: dict[str, Any]) -> float:
     return float(values.values)
 
 
-def _cell_sized(row: dict[str, Any]) -> bool:
-    """One domain of each phase: the pattern has coarsened to the cell's size
-    (:func:`gelphase.twod.analysis.cell_sized`)."""
-    return bool(cell_sized(row["domains"], row["network_domains"]))
-
-
 def _arrest(separated: list[dict[str, Any]], one_d: xr.Dataset | None) -> str:
     """How many separated points arrested (every realisation's domain count unchanged to
     t_end), per ell; how many of them only because one domain of each phase was left (the cell's
@@ -165,7 +159,7 @@ def _arrest(separated: list[dict[str, Any]], one_d: xr.Dataset | None) -> str:
         return ("Arrest: no separated point has arrested by t_end (a domain count still changes; "
                 "gelphase.analysis.arrest_time), so the morphologies are those of a separated, "
                 "coarsening state.")
-    held = [r for r in arrested if not _cell_sized(r)]
+    held = [r for r in arrested if not cell_sized(r["domains"], r["network_domains"])]
     ells = sorted({r.get("ell", math.nan) for r in separated}, reverse=True)
 
     def per_ell(rows: list[dict[str, Any]], of: bool) -> str:

@@ -402,7 +402,7 @@ class LocalProblem2D:
         self._current = name
         slot = self._factors[name]
         c_f = EQUILIBRIUM_SHIFT if c == 0.0 else float(c)
-        refresh = EQUILIBRIUM_REFRESH if c == 0.0 else self.refresh
+        refresh = EQUILIBRIUM_REFRESH if name == "equilibrium" else self.refresh
         if not slot.made or slot.last_iterations > refresh:
             if self._w is None:
                 raise RuntimeError("LocalProblem2D.precondition before any residual: no Newton iterate")
