@@ -10,6 +10,7 @@ from gelphase.analysis import (
     Droplet,
     analyse,
     arrest_time,
+    final_intervals,
     coarsening_exponent,
     DROPLET_DEPTH,
     droplet_count,
@@ -481,6 +482,23 @@ class TestArrest:
         assert arrest_time(self.times, [40, 30, 20, 12, 12, 12], min_intervals=2) == 100.0
         with pytest.raises(ValueError):
             arrest_time(self.times, counts, min_intervals=0)
+
+    def test_final_intervals_span_the_last_decade(self):
+        assert final_intervals(self.times) == 1  # from 1e3 to 1e4
+        assert final_intervals(self.times, decades=2.0) == 2
+        assert final_intervals(self.times, decades=10.0) == 5  # shorter than that: all of them
+        five_per_decade = np.concatenate(([0.0], 10.0 ** np.arange(-2.0, 5.01, 0.2)))
+        assert final_intervals(five_per_decade) == 5
+        assert final_intervals([0.0, 20.0]) == 1
+        # a count that held over the last output interval only is not arrested over the decade
+        counts = np.r_[np.full(five_per_decade.size - 3, 9), [8, 7, 7]]
+        assert arrest_time(five_per_decade, counts) == five_per_decade[-2]
+        assert np.isnan(arrest_time(five_per_decade, counts,
+                                    min_intervals=final_intervals(five_per_decade)))
+        with pytest.raises(ValueError, match=r"decades = 0.0 is out of range: it must be > 0"):
+            final_intervals(self.times, decades=0.0)
+        with pytest.raises(ValueError, match=r"times \(shape \(1,\)\) must be a series of at least 2"):
+            final_intervals([1.0])
 
     def test_tolerance_for_ensemble_means(self):
         means = [40.0, 30.2, 20.01, 20.0, 20.03, 20.0]

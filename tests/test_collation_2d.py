@@ -20,6 +20,7 @@ from gelphase.ensembles import (
     run_sweep,
 )
 from gelphase.ensembles.collation import _most_frequent
+from gelphase.analysis import final_intervals
 from gelphase.io import open_run
 from gelphase.parameters import ParameterError
 from gelphase.twod.analysis import MORPHOLOGIES, analyse, domain_count
@@ -123,14 +124,15 @@ def test_collated_2d_series_are_the_analysis_of_each_run(reference):
             # the final domain count is that of the run's final phi
             final = run.phi.isel(time=-1).transpose("X", "Y").values
             assert here.domain_count.values[-1] == domain_count(final)
-            result = analyse(run)
-            network = analyse(run, phase="network")
+            # arrest: both phases' counts unchanged over the last decade before t_end
+            last_decade = final_intervals(run.time.values)
+            result = analyse(run, min_intervals=last_decade)
+            network = analyse(run, phase="network", min_intervals=last_decade)
             result["network_domain_count"] = network["domain_count"]
             for name in COLLATED_NAMES_2D:
                 np.testing.assert_array_equal(here[name].values, result[name].values)
-            # arrest: both phases' counts have stopped changing
             np.testing.assert_array_equal(
-                here.arrest_time, max(result.attrs["arrest_time"], network.attrs["arrest_time"]))
+                here.arrest_time, np.maximum(result.attrs["arrest_time"], network.attrs["arrest_time"]))
             assert here.arrested == (result.attrs["arrested"] and network.attrs["arrested"])
             if here.arrested:
                 assert here.arrested_length == result.peak_wavelength.values[-1]
@@ -235,6 +237,40 @@ def test_failed_and_unreadable_runs_are_left_out_of_the_statistics(reference, tm
     assert np.isnan(bad.domain_count).all() and (bad.morphology == MISSING_MORPHOLOGY).all()
     np.testing.assert_array_equal(ds.morphology_count.isel(phi_mean=1, G=0), 1)
     assert ds.attrs["runs_complete"] == 3 and ds.attrs["runs_failed"] == 1
+
+
+def test_arrest_needs_both_counts_unchanged_over_the_last_decade(reference, tmp_path):
+    """A run is arrested when the domain counts of both phases did not change over the last
+    decade before t_end (as the figure 8 report decides arrest): a count that held over the last
+    output interval only is not enough, and then arrest_time is NaN too."""
+    import h5netcdf
+
+    directory = tmp_path / "sweep"
+    shutil.copytree(reference[0], directory)
+    first = tiny_spec().points()[0]
+    times = reference[1].time.values
+    k = final_intervals(times)
+    assert 1 < k < times.size - 1
+    with h5netcdf.File(run_path(directory, first, 0), "a") as f:  # held over the last decade
+        phi = f.variables["phi"]
+        assert phi.dimensions[0] == "time"
+        last = phi[-1]
+        for i in range(times.size - 1 - k, times.size):
+            phi[i] = last
+    with h5netcdf.File(run_path(directory, first, 1), "a") as f:  # held over 2 intervals only
+        phi = f.variables["phi"]
+        last, other = phi[-1], phi[0]  # the initial noise: a different count
+        assert domain_count(np.asarray(other)) != domain_count(np.asarray(last))
+        phi[-3] = other
+        phi[-2] = last
+    ds = collate(directory, write=False)
+    held, late = (ds.isel(phi_mean=0, G=0, realisation=r) for r in (0, 1))
+    assert held.arrested == 1 and held.arrest_time <= times[-1 - k]
+    assert held.arrested_length == held.peak_wavelength.values[-1]
+    assert (held.domain_count.values[-1 - k:] == held.domain_count.values[-1]).all()
+    assert late.domain_count.values[-3] != late.domain_count.values[-1]
+    assert late.arrested == 0 and np.isnan(late.arrest_time) and np.isnan(late.arrested_length)
+    assert ds.arrested_mean.isel(phi_mean=0, G=0) == 0.5
 
 
 def test_two_workers_give_the_serial_result(reference, tmp_path):

@@ -215,9 +215,9 @@ def test_2d_section_states_arrest_and_the_1d_length_from_the_data(tmp_path):
                        coords={"G": G, "time": [1.0, 2.0]})
     one_d["pattern_length_mean"][:, -1] = 4.0  # the last time counts
     text = " ".join(twod_section(collated, one_d).paragraphs)
-    assert (f"Arrest: 1 of {len(separated)} separated points arrested (the domain counts of every "
-            f"realisation unchanged to t_end; gelphase.analysis.arrest_time): ell = 2: 1 of "
-            f"{len(separated)}.") in text
+    assert (f"Arrest: 1 of {len(separated)} separated points arrested (the domain counts of both "
+            f"phases of every realisation unchanged over the last decade before t_end, as for "
+            f"figure 8): ell = 2: 1 of {len(separated)}.") in text
     assert "the size of the cell" not in text
     ratio = first["length"] / 4.0
     assert (f"The length of those arrested with several domains is {ratio:.2f} to {ratio:.2f} "

@@ -67,6 +67,7 @@ shape ``(T, N)`` (the last axis is space), and is vectorised over the leading ax
 
 from __future__ import annotations
 
+import math
 from typing import Literal, NamedTuple
 
 import numpy as np
@@ -87,6 +88,7 @@ __all__ = [
     "peak_wavenumber",
     "peak_wavelength",
     "arrest_time",
+    "final_intervals",
     "is_arrested",
     "coarsening_exponent",
     "default_threshold",
@@ -655,6 +657,36 @@ def arrest_time(
     arrested = (n - 1 - first_steady) >= min_intervals
     result = np.where(arrested, times[np.clip(first_steady, 0, n - 1)], np.nan)
     return float(result) if result.ndim == 0 else result
+
+
+def final_intervals(times: ArrayLike, decades: float = 1.0) -> int:
+    """Number of output intervals in the last ``decades`` decades of a run's output times.
+
+    The intervals from the last output time at or before ``times[-1] / 10**decades`` to the
+    last one (all of them when the run is shorter; at least 1). As ``min_intervals`` of
+    :func:`arrest_time` it makes a count arrested only if it did not change over that stretch,
+    so that a slowly coarsening run that happened not to lose a domain over its last output
+    interval is not called arrested.
+
+    Parameters
+    ----------
+    times : array_like, shape (T,)
+        Output times, increasing, ``T >= 2``.
+    decades : float
+        Length of the final stretch in decades of time (default 1), > 0.
+
+    Returns
+    -------
+    int
+    """
+    times = np.asarray(times, dtype=float)
+    if times.ndim != 1 or times.size < 2:
+        raise ValueError(f"times (shape {times.shape}) must be a series of at least 2 output times")
+    if not (math.isfinite(decades) and decades > 0):
+        raise ValueError(f"decades = {decades} is out of range: it must be > 0")
+    start = times[-1] / 10.0**decades
+    i0 = max(0, int(np.searchsorted(times, start * (1 + 1e-9), side="right")) - 1)
+    return max(1, times.size - 1 - i0)
 
 
 def is_arrested(

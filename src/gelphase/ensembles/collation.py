@@ -72,9 +72,10 @@ _DOCS_2D = {
     "grid_scale_fraction": "share of the swelling's variation in the outer third of the grid's "
                            "wavenumbers (small when the reference grid resolves the pattern)",
     "arrest_time": "earliest output time from which the domain counts of both phases keep their "
-                   "final values (NaN: still coarsening at t_end)",
-    "arrested": "1 if the domain counts of both phases are arrested at t_end, else 0 (also 0 "
-                "without domains)",
+                   "final values, if they kept them over at least the last decade (NaN: a count "
+                   "changed within the last decade before t_end)",
+    "arrested": "1 if the domain counts of both phases did not change over the last decade before "
+                "t_end, else 0 (also 0 without domains)",
     "arrested_length": "peak_wavelength at the last output time of an arrested run (NaN: not arrested)",
 }
 
@@ -150,7 +151,7 @@ _ANALYSIS_ATTRS = ("threshold", "phase", "connectivity", "domain_depth", "stripe
 
 def _read_run_2d(path: Path, n_times: int, fields: bool) -> _RunData:
     """The 2D analysis of one run file (:func:`gelphase.twod.analysis.analyse`), padded."""
-    from ..analysis import arrest_time, is_arrested
+    from ..analysis import arrest_time, final_intervals, is_arrested
     from ..twod.analysis import analyse
 
     with xr.open_dataset(path, engine="h5netcdf") as ds:
@@ -170,8 +171,10 @@ def _read_run_2d(path: Path, n_times: int, fields: bool) -> _RunData:
     derived: dict[str, float] = {}
     info = {name: _decode(attrs[name]) for name in _CELL_ATTRS if name in attrs}
     problem = ""
+    # arrest as in the figure 8 report: no count change over the last decade before t_end
+    last_decade = final_intervals(time) if nt >= 2 else 1
     try:
-        result = analyse(ds) if nt else None
+        result = analyse(ds, min_intervals=last_decade) if nt else None
     except ParameterError as exc:  # fields the analysis cannot take: the run without its series
         result, problem = None, f"series left out, its fields cannot be analysed ({exc})"
     if result is not None:
@@ -179,14 +182,17 @@ def _read_run_2d(path: Path, n_times: int, fields: bool) -> _RunData:
             series[name] = _padded(result[name].values, n_times)
         info.update({name: result.attrs[name] for name in _ANALYSIS_ATTRS})
         if scalars["status"] == "complete":
-            # arrested: the domain counts of both phases have stopped changing (one phase may be
-            # a single percolating matrix, whose count says nothing), and there are domains
+            # arrested: the domain counts of both phases have not changed over the last decade
+            # (one phase may be a single percolating matrix, whose count says nothing), and
+            # there are domains
             times = result["time"].values
             network = result["network_domain_count"].values
-            both = int(result.attrs["arrested"]) and is_arrested(times, network)
+            both = int(result.attrs["arrested"]) and is_arrested(times, network, min_intervals=last_decade)
             domains = result["domain_count"].values[-1] + network[-1] > 0
             arrested = int(both and domains)
-            derived["arrest_time"] = float(max(result.attrs["arrest_time"], arrest_time(times, network)))
+            # NaN unless both counts are arrested (np.maximum propagates NaN, max() would not)
+            derived["arrest_time"] = float(np.maximum(result.attrs["arrest_time"],
+                                                      arrest_time(times, network, min_intervals=last_decade)))
             derived["arrested"] = float(arrested)
             derived["arrested_length"] = float(result["peak_wavelength"].values[-1]) if arrested else np.nan
     final = grid = None
@@ -308,7 +314,9 @@ def collate(
         statistics as above; ``morphology``, an int8 code per run and output time, position
         in :data:`~gelphase.twod.analysis.MORPHOLOGIES`, -1 without data, with the attributes
         ``flag_values``, ``flag_meanings`` and ``legend``), the per-run ``arrest_time``,
-        ``arrested`` (0/1) and ``arrested_length`` (``peak_wavelength`` at the last time of an
+        ``arrested`` (0/1: the domain counts of both phases unchanged over the last decade
+        before t_end, :func:`gelphase.analysis.final_intervals`, as the figure 8 report decides
+        arrest) and ``arrested_length`` (``peak_wavelength`` at the last time of an
         arrested run) with their statistics (``arrested_mean`` is the fraction of arrested
         realisations), and over the complete realisations of each point at each output time
         ``morphology_mode`` (the most frequent code, the smallest of a tie; -1 without a

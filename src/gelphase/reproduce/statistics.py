@@ -55,14 +55,14 @@ def strict_arrest(times: ArrayLikeF, counts: ArrayLikeF, decade_fraction: float 
     """Arrest time requiring the count to stay unchanged over the last ``decade_fraction`` decade.
 
     Like :func:`gelphase.analysis.arrest_time` with ``min_intervals`` = the number of output
-    intervals in that last stretch, so a slowly coarsening run that happened not to lose a
+    intervals in that last stretch (:func:`gelphase.analysis.final_intervals`), so a slowly coarsening run that happened not to lose a
     droplet over a single output interval is not counted as arrested.
     """
-    from ..analysis import arrest_time
+    from ..analysis import arrest_time, final_intervals
 
     times = np.asarray(times, float)
-    i0 = _time_index(times, times[-1] / 10 ** decade_fraction)
-    return np.asarray(arrest_time(times, counts, min_intervals=max(1, times.size - 1 - i0)))
+    k = final_intervals(times, decade_fraction) if times.size >= 2 else 1
+    return np.asarray(arrest_time(times, counts, min_intervals=k))
 
 
 def droplet_onset_time(times: ArrayLikeF, counts: ArrayLikeF) -> NDArray:

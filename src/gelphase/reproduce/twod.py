@@ -156,8 +156,8 @@ def _arrest(separated: list[dict[str, Any]], one_d: xr.Dataset | None) -> str:
         return ""
     arrested = [r for r in separated if r["arrested"] == 1.0]
     if not arrested:
-        return ("Arrest: no separated point has arrested by t_end (a domain count still changes; "
-                "gelphase.analysis.arrest_time), so the morphologies are those of a separated, "
+        return ("Arrest: no separated point has arrested by t_end (a domain count changed within "
+                "the last decade before t_end), so the morphologies are those of a separated, "
                 "coarsening state.")
     held = [r for r in arrested if not cell_sized(r["domains"], r["network_domains"])]
     ells = sorted({r.get("ell", math.nan) for r in separated}, reverse=True)
@@ -171,8 +171,8 @@ def _arrest(separated: list[dict[str, Any]], one_d: xr.Dataset | None) -> str:
         return "; ".join(parts)
 
     text = (f"Arrest: {len(arrested)} of {len(separated)} separated points arrested (the domain "
-            f"counts of every realisation unchanged to t_end; gelphase.analysis.arrest_time): "
-            f"{per_ell(arrested, True)}.")
+            f"counts of both phases of every realisation unchanged over the last decade before "
+            f"t_end, as for figure 8): {per_ell(arrested, True)}.")
     if len(held) < len(arrested):
         text += (f" {len(arrested) - len(held)} of them had coarsened to one domain of each phase, "
                  "the size of the cell: their arrest is the cell's, not the network's. "
