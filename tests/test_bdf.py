@@ -274,7 +274,13 @@ def test_first_iterate_of_a_fresh_factorisation_is_accepted_with_the_observed_ra
 def test_newton_failure_at_an_earlier_c_refactorises_before_cutting_the_step(monkeypatch):
     """After an error-test failure the retry reuses the Jacobian and factorisation while c is
     within 30% of theirs; when Newton fails there, a Jacobian at the retry's predictor is
-    factorised at its c and Newton tried again, instead of cutting h by 4."""
+    factorised at its c and Newton tried again, instead of cutting h by 4. The step in which
+    this first happens is taken again from a checkpoint (bit-identical restore) without it
+    (``refactor_on_failure=False``): that integrator cuts the step where this one does not.
+    Float64 factors throughout, so that no float32 fallback (a float64 refactorisation of the
+    same matrix, which may also rescue the attempt) comes first. (Comparing two whole runs
+    instead would depend on where round-off makes the situation arise, which differs between
+    CPUs.)"""
     disc, y0 = _problem(ell=2.0, L=100.0, seed=1)
     attempts = []
     original = BDFIntegrator._newton
@@ -286,21 +292,33 @@ def test_newton_failure_at_an_earlier_c_refactorises_before_cutting_the_step(mon
         return outcome
 
     monkeypatch.setattr(BDFIntegrator, "_newton", spy)
-    on = BDFIntegrator(disc, 0.0, y0)
-    y_on = on.advance(1e8)
-    events = [i for i, (c, c_lu, current, *_rest, outcome) in enumerate(attempts)
-              if outcome != 0 and current and c != c_lu]
+
+    def is_event(attempt):
+        c, c_lu, current, *_rest, outcome = attempt
+        return outcome != 0 and current and c != c_lu
+
+    on = BDFIntegrator(disc, 0.0, y0, mixed_precision=False)
+    state = None
+    while on.t < 1e8 and not any(is_event(a) for a in attempts):
+        state = on.checkpoint_state()
+        attempts.clear()
+        on.step()
+    events = [i for i, a in enumerate(attempts) if is_event(a)]
     assert events  # the situation arises in this run
     for i in events:
         c, _, _, jacobians, steps, _ = attempts[i]
         c2, c_lu2, current2, jacobians2, steps2, _ = attempts[i + 1]
         assert (c2, c_lu2, current2, jacobians2, steps2) == (c, c, True, jacobians + 1, steps)
+    # the same step again, from the checkpoint before it, with and without the refactorisation
+    again = BDFIntegrator.restore(disc, state, mixed_precision=False)
     attempts.clear()
-    off = BDFIntegrator(disc, 0.0, y0, refactor_on_failure=False)
-    y_off = off.advance(1e8)
-    assert on.stats.newton_failures < off.stats.newton_failures
-    b = disc.n_fields
-    assert np.max(np.abs(y_on - y_off)[::b]) < 1e-5
+    again.step()
+    assert again.t == on.t and np.array_equal(again.y, on.y)  # the restore is bit-identical
+    assert again.stats.newton_failures == on.stats.newton_failures
+    off = BDFIntegrator.restore(disc, state, mixed_precision=False, refactor_on_failure=False)
+    off.step()
+    assert off.stats.newton_failures > on.stats.newton_failures  # the step was cut by 4
+    assert off.t < on.t
 
 
 def _failed_reuse_attempts(monkeypatch, integ, t_end):

@@ -184,10 +184,17 @@ def test_an_arrested_run_is_fast_forwarded_and_agrees_with_the_full_run(arrested
                                       err_msg=name)
     np.testing.assert_array_equal(fast.droplet_count.values, full.droplet_count.values)
     np.testing.assert_array_equal(fast.pattern_length.values, full.pattern_length.values)
-    np.testing.assert_allclose(fast.free_energy.values, full.free_energy.values, rtol=1e-10)
+    # the full run's free energy is within its own integration error of the steady state's
+    # (measured on an AVX2 machine: 1.8e-10 above it at t = 2e7, 4e-11 below it at 2.5e7, then
+    # back; within 1e-10 on another CPU) and reaches it to round-off (1e-14 from t = 3e7 on)
+    np.testing.assert_allclose(fast.free_energy.values, full.free_energy.values, rtol=1e-9)
+    np.testing.assert_allclose(fast.free_energy.values[-3:], full.free_energy.values[-3:], rtol=1e-12)
     np.testing.assert_allclose(fast.mass.values, full.mass.values, rtol=1e-13)
+    # the droplet sizes are first order in phi: the full run's state within its tolerance of
+    # the steady state (the error norm below) bounds them at ~rtol = 1e-6; measured on an AVX2
+    # machine 1.3e-9 at t = 2e7 and 3.7e-10 from 3e7 to the end (within 1e-9 on another CPU)
     np.testing.assert_allclose(fast.mean_droplet_size.values, full.mean_droplet_size.values,
-                               rtol=1e-9)
+                               rtol=1e-8)
     phi_f, phi = fast.phi.values, full.phi.values
     for i in np.flatnonzero(~before):
         assert error_norm(phi_f[i] - phi[i], phi[i], 1e-6, 1e-8) <= 1.0
