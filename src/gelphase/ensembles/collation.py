@@ -187,7 +187,8 @@ def _read_run_2d(path: Path, n_times: int, fields: bool) -> _RunData:
             # there are domains
             times = result["time"].values
             network = result["network_domain_count"].values
-            both = int(result.attrs["arrested"]) and is_arrested(times, network, min_intervals=last_decade)
+            both = (int(result.attrs["arrested"])
+                    and is_arrested(times, network, min_intervals=last_decade))
             domains = result["domain_count"].values[-1] + network[-1] > 0
             arrested = int(both and domains)
             # NaN unless both counts are arrested (np.maximum propagates NaN, max() would not)

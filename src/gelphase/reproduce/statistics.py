@@ -55,8 +55,9 @@ def strict_arrest(times: ArrayLikeF, counts: ArrayLikeF, decade_fraction: float 
     """Arrest time requiring the count to stay unchanged over the last ``decade_fraction`` decade.
 
     Like :func:`gelphase.analysis.arrest_time` with ``min_intervals`` = the number of output
-    intervals in that last stretch (:func:`gelphase.analysis.final_intervals`), so a slowly coarsening run that happened not to lose a
-    droplet over a single output interval is not counted as arrested.
+    intervals in that last stretch (:func:`gelphase.analysis.final_intervals`), so a slowly
+    coarsening run that happened not to lose a droplet over a single output interval is not
+    counted as arrested.
     """
     from ..analysis import arrest_time, final_intervals
 
