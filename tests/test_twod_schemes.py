@@ -28,9 +28,11 @@ def test_the_registry_holds_the_built_in_schemes():
     assert registered_schemes()[0] == DEFAULT_SCHEME == "spectral"
     assert set(registered_schemes()) >= {"spectral", "local"}
     assert scheme_settings() == {"swelling_penalty": "local", "linear_solver": "local",
-                                 "factor_precision": "local"}
+                                 "factor_precision": "local", "preconditioner": "local"}
     assert get_scheme("local").settings == {"swelling_penalty": 0.1, "linear_solver": "superlu",
-                                            "factor_precision": "single"}
+                                            "factor_precision": "single",
+                                            "preconditioner": "coarse-smoothing"}
+    assert get_scheme("local").recorded_defaults == {"preconditioner": "extended"}
 
 
 def test_unknown_schemes_and_foreign_settings_are_named():
@@ -45,7 +47,8 @@ def test_unknown_schemes_and_foreign_settings_are_named():
     with pytest.raises(ParameterError, match=r"^\[grid\] mesh = 'x' is not a setting of any 2D scheme$"):
         check_scheme_settings("local", {"mesh": "x"}, prefix="[grid] ")
     assert check_scheme_settings("local", {"swelling_penalty": 0.3, "linear_solver": None}) == {
-        "swelling_penalty": 0.3, "linear_solver": "superlu", "factor_precision": "single"}
+        "swelling_penalty": 0.3, "linear_solver": "superlu", "factor_precision": "single",
+        "preconditioner": "coarse-smoothing"}
     assert check_scheme_settings("spectral", {"swelling_penalty": None}) == {}
 
 

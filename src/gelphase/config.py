@@ -115,6 +115,8 @@ class GridConfig(_Strict):
                                "(default) or 'pardiso'")
     factor_precision: Any = Field(None, description="2D local scheme only: precision of its step "
                                   "factorisations, 'single' (default) or 'double'")
+    preconditioner: Any = Field(None, description="2D local scheme only: what it factorises, "
+                                "'coarse-smoothing' (default) or 'extended'")
 
     @field_validator("L", mode="before")
     @classmethod

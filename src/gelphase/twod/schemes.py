@@ -12,7 +12,7 @@ consistent-state solves, the observers and the run's checkpoints the interface
 ``"local"``
     the P1 finite-element model on the triangulated reference grid, preconditioned by sparse LU
     factorisations of its own Newton matrix (:class:`~gelphase.twod.local.problem.LocalProblem2D`,
-    section 11). Settings ``swelling_penalty``, ``linear_solver`` and ``factor_precision``.
+    section 11). Settings ``swelling_penalty``, ``linear_solver``, ``factor_precision`` and ``preconditioner``.
 
 A new scheme is one module that defines its model plus one :func:`register_scheme` entry at the
 end of this module; the scheme tests (``tests/test_twod_schemes.py``) run every registered scheme.
@@ -80,12 +80,15 @@ class Scheme2D:
 
     ``build(params, grid, base, *, couple_modulus, **settings)`` returns its model
     (:class:`SemiDiscrete2D`); ``settings`` maps the scheme's own settings to their defaults;
-    ``summary`` is one line for error messages and listings."""
+    ``summary`` is one line for error messages and listings; ``recorded_defaults`` maps settings
+    added after runs were recorded without them to the value those runs used (a resumed or
+    rebuilt run of that time continues as it was made)."""
 
     name: str
     summary: str
     build: Callable[..., SemiDiscrete2D]
     settings: Mapping[str, Any] = field(default_factory=dict)
+    recorded_defaults: Mapping[str, Any] = field(default_factory=dict)
 
 
 #: the registered schemes by name, in registration order
@@ -159,4 +162,5 @@ register_scheme(Scheme2D(
 register_scheme(Scheme2D(
     "local", "P1 finite elements, preconditioned by sparse LU factorisations (docs/model2d.md section 11)",
     LocalProblem2D, {"swelling_penalty": DEFAULT_SWELLING_PENALTY, "linear_solver": "superlu",
-                     "factor_precision": "single"}))
+                     "factor_precision": "single", "preconditioner": "coarse-smoothing"},
+    recorded_defaults={"preconditioner": "extended"}))

@@ -210,6 +210,13 @@ class Simulation2D:
         Precision of the local scheme's step factorisations (default ``"single"``: float32
         factors, the same run as ``"double"`` to the Newton tolerance and faster,
         :class:`~gelphase.twod.local.problem.LocalProblem2D`); not a setting of the spectral scheme.
+    preconditioner : {"coarse-smoothing", "extended"}, optional
+        What the local scheme factorises to precondition GMRES. ``"coarse-smoothing"`` (the
+        default): the reduction of its extended Newton matrix with the smoothed fields on a grid
+        twice as coarse (:mod:`gelphase.twod.local.coarse`; at ``ell = 0`` the exact Newton matrix
+        of the three unknowns per node), cheaper to factorise and to apply, the same run to the
+        Newton tolerance. ``"extended"``: the extended matrix itself (nine unknowns per node; runs
+        made before the setting existed). Not a setting of the spectral scheme.
     """
 
     def __init__(
@@ -237,6 +244,7 @@ class Simulation2D:
         swelling_penalty: float | None = None,
         linear_solver: str | None = None,
         factor_precision: str | None = None,
+        preconditioner: str | None = None,
     ) -> None:
         if isinstance(params, Parameters):
             self._param_kind = "Parameters"
@@ -290,7 +298,7 @@ class Simulation2D:
         entry = get_scheme(scheme)
         settings = check_scheme_settings(
             scheme, {"swelling_penalty": swelling_penalty, "linear_solver": linear_solver,
-                     "factor_precision": factor_precision})
+                     "factor_precision": factor_precision, "preconditioner": preconditioner})
         self.scheme = scheme
         self.disc: SemiDiscrete2D = entry.build(params, self.grid, self.base,
                                                 couple_modulus=couple_modulus, **settings)
@@ -384,6 +392,9 @@ class Simulation2D:
         if config.get("parameters_kind") == "Parameters":
             params = Parameters.from_dict(params)
         grid = config["grid"]
+        scheme = config.get("scheme", DEFAULT_SCHEME)
+        settings = {**get_scheme(scheme).recorded_defaults,
+                    **{name: config[name] for name in scheme_settings() if name in config}}
         return cls(
             params, L=tuple(grid["L"]), dx=tuple(grid["dx"]) if _is_pair(grid["dx"]) else grid["dx"],
             base=grid["base"], times=np.asarray(config["times"], dtype=float),
@@ -393,9 +404,7 @@ class Simulation2D:
             checkpoint_interval=config["checkpoint_interval"], progress=progress,
             observers=observers,
             couple_modulus=config.get("couple_modulus", DEFAULT_COUPLE_MODULUS),
-            scheme=config.get("scheme", DEFAULT_SCHEME),
-            **{name: config[name] for name in scheme_settings() if name in config},
-            **extra,
+            scheme=scheme, **settings, **extra,
         )
 
     @classmethod

@@ -7,8 +7,10 @@ swelling :math:`J_i` as the differential variable (``docs/model2d.md`` section 1
 
 **Preconditioner.** GMRES is preconditioned by a sparse LU factorisation of the scheme's extended
 Newton matrix (:func:`~gelphase.twod.local.sparse.newton_matrix`, gauged, assembled by difference
-quotients, :data:`ASSEMBLY_DERIVATIVE`), which is the inverse where it was factorised to about
-1e-7. A factorisation is kept and reused while the step coefficient
+quotients, :data:`ASSEMBLY_DERIVATIVE`) or, by default, of its reduction to ``(u1, u2, p)`` with
+the smoothed fields on a grid twice as coarse (``preconditioner``, :data:`PRECONDITIONERS`;
+:class:`~gelphase.twod.local.coarse.CoarseSmoothing`), cheaper to factorise and to apply and,
+in runs, as effective. A factorisation is kept and reused while the step coefficient
 ``c`` stays within :data:`C_CHANGE` (relative) of the one it was made at and the previous GMRES
 solve needed at most ``refresh`` iterations. After a solve that needed more, the matrix is
 assembled again at the current Newton iterate. When only ``c`` has moved, the assembled matrix is
@@ -50,11 +52,12 @@ from ...parameters import ParameterError, Parameters
 from ..discretisation import DEFAULT_COUPLE_MODULUS, difference_product
 from ..grid import ReferenceGrid
 from .scheme import N_EXTENDED, LocalDiscretisation2D, LocalFields
+from .coarse import COARSENING, CoarseSmoothing
 from .sparse import GAUGE_ROWS, NewtonPattern, darcy_matrix
 
 __all__ = ["LocalProblem2D", "NodalFields", "LINEAR_SOLVERS", "DEFAULT_SWELLING_PENALTY", "DEFAULT_REFRESH",
            "C_CHANGE", "EQUILIBRIUM_SHIFT", "EQUILIBRIUM_REFRESH", "EQUILIBRIUM_PRECISION", "MAX_ORDER", "INITIAL_BAND", "REUSE_ASSEMBLY", "FACTOR_PRECISIONS",
-           "ASSEMBLY_DERIVATIVE"]
+           "ASSEMBLY_DERIVATIVE", "PRECONDITIONERS"]
 
 #: sparse LU factorisations of the Newton matrix: SuperLU (scipy, COLAMD ordering; the default)
 #: and MKL PARDISO (nested dissection; the optional package pypardiso, ``gelphase[pardiso]``)
@@ -170,6 +173,28 @@ def check_linear_solver(linear_solver: Any) -> str:
     return linear_solver
 
 
+#: preconditioners of the local scheme: the sparse LU of the reduction of its extended Newton
+#: matrix with the smoothed fields on a grid twice as coarse (:mod:`gelphase.twod.local.coarse`;
+#: the default), or of the extended matrix itself
+PRECONDITIONERS = ("coarse-smoothing", "extended")
+
+
+def check_preconditioner(preconditioner: Any, shape: tuple[int, int], ell: float) -> str:
+    """``preconditioner`` if it is one of :data:`PRECONDITIONERS`, else a ``ParameterError``; also
+    one for ``"coarse-smoothing"`` with ``ell > 0`` on a grid whose sizes are not divisible by
+    :data:`~gelphase.twod.local.coarse.COARSENING` (at ``ell = 0`` it has no coarse grid; runs
+    always have even point counts, :func:`~gelphase.twod.grid.grid_from_spacing`)."""
+    if not isinstance(preconditioner, str) or preconditioner not in PRECONDITIONERS:
+        raise ParameterError(f"preconditioner = {preconditioner!r} is not a preconditioner of the local "
+                             f"scheme: choose one of {PRECONDITIONERS}")
+    if (preconditioner == "coarse-smoothing" and ell > 0.0
+            and (shape[0] % COARSENING or shape[1] % COARSENING)):
+        raise ParameterError(f"preconditioner = 'coarse-smoothing' needs grid sizes divisible by "
+                             f"{COARSENING} (ell = {ell:g} > 0): the grid has {shape[0]} x {shape[1]} "
+                             "points; use preconditioner = 'extended'")
+    return preconditioner
+
+
 def check_factor_precision(factor_precision: Any) -> str:
     """``factor_precision`` if it is one of :data:`FACTOR_PRECISIONS`, else ParameterError."""
     if not isinstance(factor_precision, str) or factor_precision not in FACTOR_PRECISIONS:
@@ -250,6 +275,11 @@ class LocalProblem2D:
         (``benchmarks/RESULTS.md``). The equilibrium factorisation (``c = 0``) stays in double
         precision (:data:`EQUILIBRIUM_PRECISION`): solved to round-off, it needs more GMRES
         iterations with single-precision factors than it saves.
+    preconditioner : {"coarse-smoothing", "extended"}
+        What is factorised (:data:`PRECONDITIONERS`): the reduced matrix of
+        :mod:`gelphase.twod.local.coarse` (the default; grid sizes divisible by 2 where
+        ``ell > 0``) or the extended Newton matrix itself (runs made before the setting existed).
+        Both give the same run to the Newton tolerance, not bit for bit.
     """
 
     scheme = "local"
@@ -262,7 +292,7 @@ class LocalProblem2D:
                  couple_modulus: float = DEFAULT_COUPLE_MODULUS,
                  swelling_penalty: float = DEFAULT_SWELLING_PENALTY,
                  refresh: int = DEFAULT_REFRESH, linear_solver: str = "superlu",
-                 factor_precision: str = "single"):
+                 factor_precision: str = "single", preconditioner: str = "coarse-smoothing"):
         if isinstance(refresh, bool) or not isinstance(refresh, (int, np.integer)) or refresh < 1:
             raise ParameterError(f"refresh = {refresh!r} is out of range: an integer >= 1")
         self.local = LocalDiscretisation2D(params, grid, base, couple_modulus=couple_modulus,
@@ -273,6 +303,8 @@ class LocalProblem2D:
         self.refresh = int(refresh)
         self.linear_solver = check_linear_solver(linear_solver)
         self.factor_precision = check_factor_precision(factor_precision)
+        self.preconditioner = check_preconditioner(preconditioner, self.shape, self.grid.ell)
+        self._coarse: CoarseSmoothing | None = None
         n1, n2 = self.shape
         self._diagonal_modes = n1 % 3 == 0 and n2 % 3 == 0
         self._factors = {"step": _Factor(), "equilibrium": _Factor()}
@@ -288,9 +320,10 @@ class LocalProblem2D:
 
     @property
     def settings(self) -> dict[str, Any]:
-        """The scheme's own settings: ``swelling_penalty``, ``linear_solver``, ``factor_precision``."""
+        """The scheme's own settings: ``swelling_penalty``, ``linear_solver``, ``factor_precision``,
+        ``preconditioner``."""
         return {"swelling_penalty": float(self.swelling_penalty), "linear_solver": self.linear_solver,
-                "factor_precision": self.factor_precision}
+                "factor_precision": self.factor_precision, "preconditioner": self.preconditioner}
 
     # ------------------------------------------------------------------ fields
     def fields(self, u1: NDArray, u2: NDArray) -> NodalFields:
@@ -377,6 +410,10 @@ class LocalProblem2D:
         :class:`~gelphase.twod.local.sparse.NewtonPattern`, so PARDISO keeps the analysis of the
         slot's first matrix, or makes a new one with ``analyse``)."""
         matrix = self._pattern.matrix(slot.matrix.data + (c - slot.c_assembled) * slot.c_matrix.data)
+        if self.preconditioner == "coarse-smoothing":
+            if self._coarse is None:
+                self._coarse = CoarseSmoothing(self.local, self._pattern)
+            matrix = self._coarse.reduce(matrix)
         if slot.lu is None:
             dtype = (_DTYPES[EQUILIBRIUM_PRECISION] if slot is self._factors["equilibrium"]
                      else _DTYPES[self.factor_precision])
@@ -417,7 +454,7 @@ class LocalProblem2D:
         slot.count += 1
         n1, n2 = self.shape
         N = n1 * n2
-        rhs = np.zeros(N_EXTENDED * N)
+        rhs = np.zeros(N_EXTENDED * N if self._coarse is None else self._coarse.size)
         rhs[:3 * N] = np.asarray(x, dtype=float).reshape(-1)
         for e, _ in GAUGE_ROWS:
             rhs[e * N] = 0.0
