@@ -16,7 +16,7 @@ The script prints, at every output time (10 per decade):
     OMP_NUM_THREADS=1 python benchmarks/bench_local_scheme_run.py [--n 32] [--t-end 1e6]
         [--penalty 0.1] [--ell 2] [--G 0.05] [--seed 0] [--linear-solver superlu|pardiso]
         [--factor-precision double|single] [--max-order 5] [--c-change 0.6]
-        [--refresh 8] [--breakdown] [--output run.nc]
+        [--refresh 8] [--preconditioner coarse-smoothing|extended] [--breakdown] [--output run.nc]
 
 ``--breakdown`` also prints, per factorisation slot (the steps' and the equilibrium solves'),
 the numbers and wall times of assemblies, factorisations and preconditioner applications (the
@@ -122,6 +122,8 @@ def main() -> None:
     ap.add_argument("--equilibrium-refresh", type=int, default=None,
                     help="GMRES iterations above which an equilibrium solve refactorises")
     ap.add_argument("--equilibrium-precision", default=None, help="double or single equilibrium factors")
+    ap.add_argument("--preconditioner", default=None,
+                    help="coarse-smoothing (the default) or extended (the local scheme's setting)")
     ap.add_argument("--breakdown", action="store_true", help="counts and times per factorisation slot")
     ap.add_argument("--output", default=None, help="netCDF file to keep the run in")
     args = ap.parse_args()
@@ -142,6 +144,7 @@ def main() -> None:
         ds = simulate(params, L=(0.5 * args.n, 0.5 * args.n), dx=0.5, t_end=args.t_end,
                       seed=args.seed, scheme="local", swelling_penalty=args.penalty,
                       linear_solver=args.linear_solver, factor_precision=args.factor_precision,
+                      preconditioner=args.preconditioner,
                       output=args.output, rtol=1e-5, atol=1e-7, progress=False,
                       solver_options={} if args.max_order is None else {"max_order": args.max_order})
     except SimulationError as exc:

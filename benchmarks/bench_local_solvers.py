@@ -40,10 +40,19 @@ rtol 1e-5) with NDF orders up to 2 and up to 5 (``solver_options={"max_order": .
 side, and a reference run at rtol 1e-7 (orders up to 5): counts, wall time, network-rich domain
 counts at every output, and the largest |phi - phi_ref| over the outputs and at the end.
 
+Part 9 (``--parts 9 --state RUN.nc``): the two preconditioners of the local scheme
+(``preconditioner``: the extended Newton matrix and its coarse-smoothing reduction,
+:mod:`gelphase.twod.local.coarse`) at the last state of a run: the GMRES iterations (restart 100,
+to 1e-6) with fresh float64 PARDISO factors of each at c = 1e-4 .. 1000, and the refactorisation
+and solve times of both in single and double precision, best of 3 interleaved.
+
+Part 10 (``--parts 10``): the benchmark case on ``--run-size`` points to ``--t-end`` with each
+preconditioner, side by side: counts, wall time, largest difference of phi and of the free energy.
+
     OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 python benchmarks/bench_local_solvers.py [--sizes 16 32 48 64]
         [--parts 1 2] [--run-size 32] [--t-end 300] [--state RUN.nc]
 
-Parts 1, 2, 5, 6 and 8 need the optional package pypardiso (``pip install 'gelphase[pardiso]'``).
+Parts 1, 2, 5, 6, 8, 9 and 10 need the optional package pypardiso (``pip install 'gelphase[pardiso]'``).
 """
 
 from __future__ import annotations
@@ -191,10 +200,9 @@ def part5(sizes) -> None:
                   f"{t_re:11.2f}s {t_solve:6.3f}s", flush=True)
 
 
-def part6(path: str) -> None:
-    import pypardiso
-    import scipy.sparse as sps
-    import scipy.sparse.linalg as spla
+def _run_state(path: str):
+    """The last state of a local-scheme run file: ``(ds, problem, w, b, c)``, the history ``b``
+    chosen so that ``w`` solves the step of coefficient ``c`` = the run's last step size."""
     import xarray as xr
 
     from gelphase.twod import Simulation2D
@@ -217,6 +225,17 @@ def part6(path: str) -> None:
     w = np.stack((u[0] - u[0].mean(), u[1] - u[1].mean(), ds.p.values))
     c = float(ds.step_size.values)
     b = local.fields(w[0], w[1]).Jn - c * local.darcy(*w)
+    return ds, sim.disc, w, b, c
+
+
+def part6(path: str) -> None:
+    import pypardiso
+    import scipy.sparse as sps
+    import scipy.sparse.linalg as spla
+
+    ds, problem, w, b, c = _run_state(path)
+    local = problem.local
+    n1, n2 = local.shape
     M = local.newton_matrix(w, b, c).tocoo()
     N = n1 * n2
     node = np.arange(M.shape[0]) % N
@@ -299,13 +318,108 @@ def part8(n: int, t_end: float) -> None:
     print(f"   wall time order 2 / order 5: {runs['max_order 2'][1] / runs['max_order 5'][1]:.2f}x")
 
 
+def part9(path: str) -> None:
+    """The two preconditioners (``preconditioner``) at a run's last state."""
+    import scipy.sparse.linalg as spla
+
+    from gelphase.twod.local.coarse import CoarseSmoothing
+    from gelphase.twod.local.pardiso import PardisoLU
+
+    ds, problem, w, b, c_run = _run_state(path)
+    local = problem.local
+    n1, n2 = local.shape
+    N = n1 * n2
+    pattern = sparse.NewtonPattern(local)
+    reduction = CoarseSmoothing(local, pattern)
+    print(f"part 9: {path}, t = {float(ds.time):g} (last step coefficient {c_run:.4g}): phi "
+          f"{float(ds.phi.min()):.3f}-{float(ds.phi.max()):.3f}; sigma = {reduction.sigma:.4g}; "
+          f"extended {pattern.size} unknowns, coarse-smoothing {reduction.size}")
+    rng = np.random.default_rng(1)
+    rhs = rng.standard_normal((3, n1, n2))
+    rhs = (rhs - rhs.mean(axis=(1, 2), keepdims=True)).ravel()
+    print(f"   {'c':>8} {'GMRES, extended':>16} {'GMRES, coarse-smoothing':>24}  (fresh float64 PARDISO "
+          "factors, restart 100, to 1e-6)")
+    for c in (1e-4, 1.0, 10.0, 100.0, 1000.0):
+        M = pattern.assemble(local, w, b, c, derivative="complex-step")
+        A = spla.LinearOperator((3 * N, 3 * N), dtype=float,
+                                matvec=lambda v, c=c: problem.jvp(w, v.reshape(3, n1, n2), b, c).ravel())
+        counts = []
+        for matrix in (M, reduction.reduce(M)):
+            lu = PardisoLU(np.float64)
+            lu.factorise(matrix)
+
+            def apply(v, lu=lu, size=matrix.shape[0]):
+                x = np.zeros(size)
+                x[:3 * N] = v
+                for e, _ in sparse.GAUGE_ROWS:
+                    x[e * N] = 0.0
+                y = lu.solve(x)[:3 * N].reshape(3, n1, n2)
+                return (y - y.mean(axis=(1, 2), keepdims=True)).ravel()
+            count = [0]
+            spla.gmres(A, rhs, M=spla.LinearOperator(A.shape, matvec=apply, dtype=float), rtol=1e-6,
+                       restart=100, maxiter=1, callback=lambda _: count.__setitem__(0, count[0] + 1),
+                       callback_type="pr_norm")
+            counts.append(count[0])
+            lu.close()
+        print(f"   {c:8.3g} {counts[0]:16d} {counts[1]:24d}", flush=True)
+    M = pattern.assemble(local, w, b, c_run)
+    K = reduction.reduce(M)
+    times = {}
+    for rnd in range(3):
+        for name, matrix in (("extended", M), ("coarse-smoothing", K)):
+            for dtype in (np.float32, np.float64):
+                lu = PardisoLU(dtype)
+                lu.factorise(matrix)
+                t0 = time.perf_counter()
+                lu.factorise(matrix)
+                t_f = time.perf_counter() - t0
+                x = rng.standard_normal(matrix.shape[0])
+                t0 = time.perf_counter()
+                lu.solve(x)
+                t_s = time.perf_counter() - t0
+                lu.close()
+                key = (name, np.dtype(dtype).name)
+                old = times.get(key, (np.inf, np.inf))
+                times[key] = (min(old[0], t_f), min(old[1], t_s))
+    t0 = time.perf_counter()
+    for _ in range(3):
+        reduction.reduce(M)
+    t_r = (time.perf_counter() - t0) / 3
+    print(f"   PARDISO at c = {c_run:.4g}, best of 3 interleaved (refactorisation keeping the analysis; "
+          f"one solve); the reduction itself {t_r:.2f} s")
+    for dtype in ("float32", "float64"):
+        e, k = times["extended", dtype], times["coarse-smoothing", dtype]
+        print(f"   {dtype}: extended {e[0]:.2f} s / {1e3 * e[1]:.1f} ms, coarse-smoothing {k[0]:.2f} s / "
+              f"{1e3 * k[1]:.1f} ms: {e[0] / k[0]:.2f}x and {e[1] / k[1]:.2f}x cheaper", flush=True)
+
+
+def part10(n: int, t_end: float) -> None:
+    print(f"part 10: the benchmark case on {n} x {n} to t = {t_end:g} (PARDISO, single-precision step "
+          "factors, seed 0) with each preconditioner")
+    runs = {}
+    for preconditioner in ("extended", "coarse-smoothing"):
+        t0 = time.perf_counter()
+        ds = simulate(PARAMS, L=(0.5 * n, 0.5 * n), dx=0.5, t_end=t_end, seed=0, scheme="local",
+                      linear_solver="pardiso", preconditioner=preconditioner, rtol=1e-5, atol=1e-7,
+                      progress=False)
+        runs[preconditioner] = (ds, time.perf_counter() - t0)
+        a = ds.attrs
+        print(f"   {preconditioner:16s}: {a['stats_steps']} steps, {a['stats_newton_iterations']} Newton, "
+              f"{a['stats_krylov_iterations']} GMRES, {a['stats_factorizations']} factorisations, "
+              f"wall {runs[preconditioner][1]:.0f} s", flush=True)
+    (e, t_e), (k, t_k) = runs["extended"], runs["coarse-smoothing"]
+    print(f"   wall time extended / coarse-smoothing: {t_e / t_k:.2f}x; max |phi difference| over the "
+          f"outputs {np.max(np.abs(e.phi.values - k.phi.values)):.1e}, free energy to "
+          f"{np.max(np.abs(k.free_energy.values / e.free_energy.values - 1)):.1e} (relative)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[16, 32, 48, 64])
     ap.add_argument("--parts", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--run-size", type=int, default=32)
     ap.add_argument("--t-end", type=float, default=300.0)
-    ap.add_argument("--state", default=None, help="run file of part 6")
+    ap.add_argument("--state", default=None, help="run file of parts 6 and 9")
     ap.add_argument("--linear-solver", default="pardiso", help="sparse LU of part 7")
     args = ap.parse_args()
     if 1 in args.parts:
@@ -326,6 +440,12 @@ def main() -> None:
         part7(args.run_size, args.t_end, args.linear_solver)
     if 8 in args.parts:
         part8(args.run_size, args.t_end)
+    if 9 in args.parts:
+        if args.state is None:
+            ap.error("part 9 needs --state RUN.nc")
+        part9(args.state)
+    if 10 in args.parts:
+        part10(args.run_size, args.t_end)
 
 
 if __name__ == "__main__":
