@@ -19,11 +19,22 @@ $(STAMP): $(BIN)/python pyproject.toml
 demo: $(STAMP)
 	$(BIN)/gelphase reproduce --scale demo -o results/demo
 
+# The tests run on two worker processes (pytest-xdist): CI has two cores, and more workers than
+# cores would only compete for them (several tests start a two-worker Dask cluster of their own,
+# and the fault-injection tests time their kills). A fixed 2 rather than -n auto, which counts
+# physical cores (1 on some two-vCPU machines). Override with `make test TEST_WORKERS=4`;
+# TEST_WORKERS=0 runs serially in this process. --dist worksteal: each worker starts on one half
+# of the collection in file order, so a module's expensive fixture is built once, as in a serial
+# run, and a worker that runs out of tests takes the rest of the other's queue; the tests last
+# from milliseconds to minutes, so stealing keeps both cores busy to the end.
+TEST_WORKERS ?= 2
+PYTEST_XDIST = -n $(TEST_WORKERS) --dist worksteal
+
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q $(PYTEST_XDIST)
 
 test-slow: $(STAMP)
-	$(BIN)/python -m pytest -q -m slow
+	$(BIN)/python -m pytest -q -m slow $(PYTEST_XDIST)
 
 $(DOCS_STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install --quiet --upgrade pip
